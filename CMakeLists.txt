@@ -1,0 +1,104 @@
+cmake_minimum_required(VERSION 3.25)
+project(rigcast VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Speech motion from facial markers onto game character rigs")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# -O2, not CMake's default -O3: GCC 12.2's SLP vectoriser at -O3 was seen to drop a
+# double -> float -> double rounding (tests/io/c3d_test.cpp's float-exact takes came out
+# unrounded). Writers rely on that rounding.
+string(REPLACE "-O3" "-O2" CMAKE_CXX_FLAGS_RELEASE "${CMAKE_CXX_FLAGS_RELEASE}")
+
+option(RIGCAST_WERROR "Treat compiler warnings as errors" OFF)
+option(RIGCAST_BUILD_TESTS "Build the test suite" ON)
+option(RIGCAST_BUILD_BENCH "Build the benchmarks" ON)
+option(RIGCAST_FUZZ "Build libFuzzer targets (clang; address + undefined sanitizers)" OFF)
+option(RIGCAST_SANITIZE "Build everything with address + undefined sanitizers" OFF)
+set(RIGCAST_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Third-party conformance data (tests skip when absent)")
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+find_package(nlohmann_json REQUIRED CONFIG)
+find_package(CLI11 REQUIRED CONFIG)
+find_package(TBB REQUIRED CONFIG)
+
+# Sources include rigcast headers as "rigcast/<module>/<file>.h", the same path they are
+# installed under; in the build tree that prefix is a link to the source tree.
+set(RIGCAST_INCLUDE_ROOT "${PROJECT_BINARY_DIR}/include")
+file(MAKE_DIRECTORY "${RIGCAST_INCLUDE_ROOT}")
+if(NOT EXISTS "${RIGCAST_INCLUDE_ROOT}/rigcast")
+  file(CREATE_LINK "${PROJECT_SOURCE_DIR}" "${RIGCAST_INCLUDE_ROOT}/rigcast" SYMBOLIC)
+endif()
+
+add_library(rigcast_warnings INTERFACE)
+# -Wno-restrict: GCC 12 reports false positives inside std::string concatenation (GCC PR105329).
+target_compile_options(rigcast_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+                       $<$<BOOL:${RIGCAST_WERROR}>:-Werror>)
+
+if(RIGCAST_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# rigcast_module(NAME DIR DEPS...): one library per source folder, exported as rigcast::NAME.
+function(rigcast_module name dir)
+  file(GLOB srcs CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${dir}/*.cpp")
+  file(GLOB hdrs CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${dir}/*.h")
+  if(srcs)
+    add_library(rigcast_${name} ${srcs})
+    set(scope PUBLIC)
+    target_link_libraries(rigcast_${name} PRIVATE $<BUILD_INTERFACE:rigcast_warnings>)
+    set_target_properties(rigcast_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  else()  # a module whose first sources have not landed yet
+    add_library(rigcast_${name} INTERFACE)
+    set(scope INTERFACE)
+  endif()
+  add_library(rigcast::${name} ALIAS rigcast_${name})
+  set_target_properties(rigcast_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(rigcast_${name} ${scope}
+    $<BUILD_INTERFACE:${RIGCAST_INCLUDE_ROOT}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(rigcast_${name} ${scope} ${ARGN})
+  install(FILES ${hdrs} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/rigcast/${dir})
+endfunction()
+
+rigcast_module(io io Eigen3::Eigen nlohmann_json::nlohmann_json)
+rigcast_module(pca pca rigcast::io TBB::tbb)
+rigcast_module(retarget retarget rigcast::pca)
+
+add_subdirectory(cli)
+
+install(TARGETS rigcast_io rigcast_pca rigcast_retarget EXPORT rigcastTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT rigcastTargets NAMESPACE rigcast::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rigcast)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/rigcastConfig.cmake.in
+  "${PROJECT_BINARY_DIR}/rigcastConfig.cmake"
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rigcast)
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/rigcastConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/rigcastConfig.cmake"
+              "${PROJECT_BINARY_DIR}/rigcastConfigVersion.cmake"
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rigcast)
+
+if(RIGCAST_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RIGCAST_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(RIGCAST_FUZZ)
+  add_subdirectory(fuzz)
+endif()

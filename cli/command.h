@@ -1,0 +1,25 @@
+// The thin CLI: every subcommand parses its arguments into an options struct and calls one
+// library function. Exit codes: 0 ok, 2 bad input or usage, 1 internal error.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "rigcast/io/status.h"
+
+namespace rigcast::cli {
+
+// What a subcommand does once its arguments are parsed; returns the exit code.
+using Action = std::function<int()>;
+
+// Each add_* registers its subcommands on `app`; the chosen one stores its action in *action.
+void add_take_commands(CLI::App& app, Action* action);
+
+// Prints "rigcast: <message>" on one line to stderr and returns the exit code for it.
+int report(const Status& status);
+// Prints each warning as "rigcast: warning: <text>".
+void print_warnings(const std::vector<std::string>& warnings);
+
+}  // namespace rigcast::cli

@@ -1,0 +1,49 @@
+#include <cstdio>
+#include <exception>
+
+#include "rigcast/cli/command.h"
+
+namespace rigcast::cli {
+
+int report(const Status& status) {
+  if (status.ok()) return 0;
+  std::string msg = status.message();
+  for (char& c : msg)
+    if (c == '\n' || c == '\r') c = ' ';
+  std::fprintf(stderr, "rigcast: %s\n", msg.c_str());
+  return status.code() == StatusCode::kInternal ? 1 : 2;
+}
+
+void print_warnings(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) std::fprintf(stderr, "rigcast: warning: %s\n", w.c_str());
+}
+
+}  // namespace rigcast::cli
+
+int main(int argc, char** argv) {
+  using namespace rigcast::cli;
+  CLI::App app{"rigcast: one speech motion model, many characters.\n"
+               "Reads facial motion capture, extracts PCA features, retargets onto rigs."};
+  app.set_version_flag("--version", std::string("rigcast ") + RIGCAST_VERSION);
+  app.require_subcommand(1);
+  Action action;
+  add_take_commands(app, &action);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "rigcast: %s (see rigcast --help)\n", e.what());
+    return 2;
+  }
+  try {
+    return action ? action() : 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rigcast: internal error: %s\n", e.what());
+    return 1;
+  }
+}

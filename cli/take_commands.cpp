@@ -1,0 +1,81 @@
+// rigcast info / convert for marker takes.
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "rigcast/cli/command.h"
+#include "rigcast/io/take_convert.h"
+#include "rigcast/io/take_io.h"
+#include "rigcast/io/take_summary.h"
+
+namespace rigcast::cli {
+namespace {
+
+struct InfoOptions {
+  std::string file;
+  bool json = false;
+  TakeReadOptions read;
+};
+
+void add_read_options(CLI::App* cmd, TakeReadOptions* read) {
+  cmd->add_option("--units", read->units,
+                  "Units of a text take that does not declare them (mm, cm, m)");
+  cmd->add_option("--scale", read->scale, "Extra factor applied to every coordinate")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--rate", read->rate_hz, "Frame rate in Hz, overriding the file's")
+      ->check(CLI::PositiveNumber);
+}
+
+int run_info(const InfoOptions& o) {
+  std::vector<std::string> warnings;
+  auto take = read_take(o.file, o.read, &warnings);
+  if (!take.ok()) return report(take.status());
+  if (o.json) {
+    std::printf("%s\n", take_summary_json(*take, o.file, warnings).dump(2).c_str());
+  } else {
+    print_warnings(warnings);
+    std::fputs(take_summary_text(*take, o.file).c_str(), stdout);
+  }
+  return 0;
+}
+
+int run_convert(const TakeConvertOptions& o) {
+  std::vector<std::string> warnings;
+  Status s = take_convert(o, &warnings);
+  if (s.ok()) print_warnings(warnings);
+  return report(s);
+}
+
+}  // namespace
+
+void add_take_commands(CLI::App& app, Action* action) {
+  auto info = std::make_shared<InfoOptions>();
+  CLI::App* cmd = app.add_subcommand("info", "Describe a marker take (C3D, TRC, CSV)");
+  cmd->add_option("file", info->file, "Input file")->required();
+  cmd->add_flag("--json", info->json, "Print one JSON object");
+  add_read_options(cmd, &info->read);
+  cmd->callback([info, action] { *action = [info] { return run_info(*info); }; });
+
+  auto conv = std::make_shared<TakeConvertOptions>();
+  cmd = app.add_subcommand("convert", "Convert a marker take between C3D, TRC and CSV");
+  cmd->add_option("input", conv->input, "Input take (format found from its content)")->required();
+  cmd->add_option("output", conv->output, "Output take (.c3d, .trc or .csv)")->required();
+  cmd->add_option("--drop", conv->drop, "Remove markers whose whole name matches this regex");
+  cmd->add_option_function<std::string>(
+         "--frames",
+         [conv](const std::string& range) {
+           const size_t colon = range.find(':');
+           if (colon == std::string::npos) throw CLI::ValidationError("--frames", "expected A:B");
+           try {
+             conv->first = colon ? std::stoll(range.substr(0, colon)) : 0;
+             conv->end = colon + 1 < range.size() ? std::stoll(range.substr(colon + 1)) : -1;
+           } catch (const std::exception&) {
+             throw CLI::ValidationError("--frames", "expected integers A:B, found " + range);
+           }
+         },
+         "Keep frames A..B-1 (0-based; A: or :B open-ended)");
+  add_read_options(cmd, &conv->read);
+  cmd->callback([conv, action] { *action = [conv] { return run_convert(*conv); }; });
+}
+
+}  // namespace rigcast::cli

@@ -1,0 +1,31 @@
+#include "rigcast/pca/speaker.h"
+
+#include <set>
+
+namespace rigcast {
+
+Status check_speakers(const std::vector<Speaker>& speakers) {
+  if (speakers.empty()) return InvalidInput("speakers: none given");
+  std::set<std::string> seen;
+  for (size_t s = 0; s < speakers.size(); ++s) {
+    const Speaker& sp = speakers[s];
+    const std::string where = "speaker " + std::to_string(s) + " '" + sp.name + "'";
+    if (sp.name.empty()) return InvalidInput("speaker " + std::to_string(s) + ": empty name");
+    if (sp.name.find_first_of(".+") != std::string::npos)
+      return InvalidInput(where + ": name must not contain '.' or '+'");
+    if (!seen.insert(sp.name).second) return InvalidInput(where + ": duplicate speaker name");
+    if (sp.takes.empty()) return InvalidInput(where + ": no takes");
+    for (size_t t = 0; t < sp.takes.size(); ++t) {
+      if (sp.takes[t].names != speakers.front().takes.front().names)
+        return InvalidInput(where + " take " + std::to_string(t) +
+                            ": marker names differ from the first take of speaker '" +
+                            speakers.front().name + "' (" +
+                            std::to_string(sp.takes[t].marker_count()) + " vs " +
+                            std::to_string(speakers.front().takes.front().marker_count()) +
+                            " markers, or another order)");
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace rigcast

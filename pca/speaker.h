@@ -1,0 +1,23 @@
+// A speaker of a PCA corpus: a name and the takes (utterances) recorded from that speaker.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rigcast/io/marker_take.h"
+#include "rigcast/io/status.h"
+
+namespace rigcast {
+
+struct Speaker {
+  std::string name;               // short label used in condition labels ("nke", "dsc", ...)
+  std::vector<MarkerTake> takes;  // the speaker's utterances, stacked in this order
+};
+
+// Rules for a corpus: at least one speaker; names non-empty, unique and free of '.' and '+'
+// (the separators of condition labels "target.a+b"); every speaker has at least one take; every
+// take has the same marker names in the same order as the first take of the first speaker.
+// Returns the first rule broken, naming speaker and take.
+Status check_speakers(const std::vector<Speaker>& speakers);
+
+}  // namespace rigcast

@@ -1,0 +1,98 @@
+// The rigcast executable end to end: version, help, info --json, convert.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "rigcast/io/take_io.h"
+#include "test_util.h"
+
+namespace rigcast {
+namespace {
+
+std::pair<int, std::string> run(const std::string& args, const test::TempDir& dir) {
+  const std::string out = dir.file("cli_out.txt");
+  const int status = std::system(("timeout 60 '" + std::string(RIGCAST_EXE) + "' " + args +
+                                  " >'" + out + "' 2>&1 </dev/null").c_str());
+  std::ifstream f(out);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+}
+
+MarkerTake small_take() {
+  MarkerTake take = make_empty_take({"Chin", "Nose", "Lip"}, 50);
+  take.rate_hz = 100;
+  take.first_frame = 10;
+  for (int f = 0; f < 50; ++f)
+    for (int r = 0; r < 9; ++r) take.positions(r, f) = r * 3.25 + f * 0.5;
+  update_validity(take);
+  set_missing(take, 1, 7);
+  set_missing(take, 2, 7);
+  set_missing(take, 0, 49);
+  return take;
+}
+
+TEST(Cli, VersionAndHelp) {
+  test::TempDir dir;
+  auto [rc, out] = run("--version", dir);
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(out, std::string("rigcast ") + RIGCAST_VERSION_STRING + "\n");
+  std::tie(rc, out) = run("--help", dir);
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(out.find("convert"), std::string::npos);
+  std::tie(rc, out) = run("convert --help", dir);
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(out.find("--drop"), std::string::npos);
+}
+
+TEST(Cli, InfoJsonHasTheDocumentedKeys) {
+  test::TempDir dir;
+  ASSERT_TRUE(write_take(small_take(), dir.file("t.c3d")).ok());
+  auto [rc, out] = run("info --json '" + dir.file("t.c3d") + "'", dir);
+  ASSERT_EQ(rc, 0) << out;
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["format"], "c3d");
+  EXPECT_EQ(j["markers"], (std::vector<std::string>{"Chin", "Nose", "Lip"}));
+  EXPECT_EQ(j["frames"], 50);
+  EXPECT_EQ(j["rate_hz"], 100.0);
+  EXPECT_EQ(j["units"], "mm");
+  EXPECT_EQ(j["missing"], 3);
+  EXPECT_EQ(j["first_frame"], 10);
+}
+
+TEST(Cli, ConvertBetweenAllFormatsKeepsTheData) {
+  test::TempDir dir;
+  const MarkerTake take = small_take();
+  ASSERT_TRUE(write_take(take, dir.file("a.c3d")).ok());
+  ASSERT_EQ(run("convert '" + dir.file("a.c3d") + "' '" + dir.file("b.trc") + "'", dir).first, 0);
+  ASSERT_EQ(run("convert '" + dir.file("b.trc") + "' '" + dir.file("c.csv") + "'", dir).first, 0);
+  ASSERT_EQ(run("convert '" + dir.file("c.csv") + "' '" + dir.file("d.c3d") + "'", dir).first, 0);
+  auto back = read_take(dir.file("d.c3d"));
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->names, take.names);
+  EXPECT_EQ(back->rate_hz, 100);
+  EXPECT_TRUE((back->valid == take.valid).all());
+  EXPECT_EQ(back->positions.cwiseEqual(take.positions).count(), 3 * (50 * 3 - 3));
+}
+
+TEST(Cli, ConvertDropsMarkersAndCutsFrames) {
+  test::TempDir dir;
+  ASSERT_TRUE(write_take(small_take(), dir.file("a.c3d")).ok());
+  auto [rc, out] = run("convert '" + dir.file("a.c3d") + "' '" + dir.file("b.c3d") +
+                           "' --drop 'N.*' --frames 5:15",
+                       dir);
+  ASSERT_EQ(rc, 0) << out;
+  auto back = read_take(dir.file("b.c3d"));
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->names, (std::vector<std::string>{"Chin", "Lip"}));
+  EXPECT_EQ(back->frame_count(), 10);
+  EXPECT_EQ(back->first_frame, 15);
+  EXPECT_EQ(back->missing_count(), 1);  // Lip at original frame 7
+  EXPECT_EQ(back->positions(3, 0), small_take().positions(6, 5));
+}
+
+}  // namespace
+}  // namespace rigcast

@@ -1,0 +1,45 @@
+// Shared test helpers: where the conformance data lives, and temporary directories.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+
+namespace rigcast::test {
+
+// ../shared/data (or $RIGCAST_SHARED_DATA); empty when absent.
+inline std::string shared_data() {
+  const char* env = std::getenv("RIGCAST_SHARED_DATA");
+  std::string dir = env && *env ? env : RIGCAST_SHARED_DATA_DEFAULT;
+  return std::filesystem::is_directory(dir) ? dir : std::string();
+}
+
+// A fresh, empty directory under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("rigcast_test_" + std::to_string(rd()) + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace rigcast::test
+
+// Conformance tests need ../shared/data; without it they say so once and stop.
+#define RIGCAST_REQUIRE_SHARED_DATA()                                  \
+  const std::string shared = ::rigcast::test::shared_data();           \
+  if (shared.empty()) GTEST_SKIP() << "skipped: no shared data"
