@@ -1,1 +1,8 @@
-# benchmarks: see bench/README.md
+# Benchmarks print speed as ratios against a reference measured in the same run; they assert
+# nothing about time. Run: build/bench/bench_read_c3d
+file(GLOB benches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
+foreach(src ${benches})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE rigcast::retarget rigcast::pca rigcast::io rigcast_warnings)
+endforeach()

@@ -6,6 +6,7 @@
 
 #include "rigcast/io/c3d_encoding.h"
 #include "rigcast/io/c3d_parameters.h"
+#include "rigcast/io/huge_pages.h"
 #include "rigcast/io/units.h"
 
 namespace rigcast {
@@ -236,6 +237,7 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
   take.first_frame = static_cast<int64_t>(first);
   take.positions.resize(3 * static_cast<Eigen::Index>(points), static_cast<Eigen::Index>(frames));
   take.valid.resize(points, static_cast<Eigen::Index>(frames));
+  advise_huge_pages(take.positions);
 
   // Stream the data in chunks of about 4 MiB.
   const int chunk = static_cast<int>(std::max<uint64_t>(1, (4u << 20) / stride));

@@ -1,6 +1,8 @@
 #include "rigcast/io/marker_take.h"
 
 #include <cmath>
+
+#include "rigcast/io/huge_pages.h"
 #include <limits>
 #include <regex>
 #include <unordered_set>
@@ -45,7 +47,9 @@ MarkerTake make_empty_take(std::vector<std::string> names, int frames) {
   MarkerTake take;
   const Eigen::Index m = static_cast<Eigen::Index>(names.size());
   take.names = std::move(names);
-  take.positions.setConstant(3 * m, frames, std::numeric_limits<double>::quiet_NaN());
+  take.positions.resize(3 * m, frames);
+  advise_huge_pages(take.positions);
+  take.positions.setConstant(std::numeric_limits<double>::quiet_NaN());
   take.valid.setZero(m, frames);
   return take;
 }

@@ -1,0 +1,23 @@
+// Large buffers (a take's positions: tens to hundreds of MB) are filled once, front to back.
+// With 4 KiB pages every first touch is a page fault, and on virtual machines such faults are
+// slow enough to dominate reading (measured here: 52 MB took 0.1-0.26 s to first-touch with
+// 4 KiB pages, 0.007 s with transparent huge pages). Asking for huge pages fixes that.
+#pragma once
+
+#include <cstddef>
+
+#include <Eigen/Core>
+
+namespace rigcast {
+
+// Advises the kernel to back the 2 MiB-aligned interior of [data, data + bytes) with
+// transparent huge pages. Call before the memory is first written. A no-op for small buffers
+// or where the kernel does not support it.
+void advise_huge_pages(void* data, size_t bytes);
+
+template <typename Derived>
+void advise_huge_pages(Eigen::PlainObjectBase<Derived>& m) {
+  advise_huge_pages(m.data(), static_cast<size_t>(m.size()) * sizeof(typename Derived::Scalar));
+}
+
+}  // namespace rigcast

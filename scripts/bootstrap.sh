@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# One command for a fresh Debian 12 machine (as root): installs what is missing, builds, then
+#   demo  runs the demo on the bundled samples (writes out/demo/)
+#   test  runs the whole test suite: fuzz smoke (30 s per reader) and ctest
+# Usage: bash scripts/bootstrap.sh demo|test
+set -euo pipefail
+mode=${1:-}
+case "$mode" in demo|test) ;; *) echo "usage: bash scripts/bootstrap.sh demo|test" >&2; exit 2;; esac
+cd "$(dirname "$0")/.."
+jobs=${RIGCAST_JOBS:-2}
+
+# ---- packages (Debian 12) ----
+pkgs=(cmake make g++ git pkg-config
+      libeigen3-dev libtinygltf-dev libassimp-dev libopenmesh-dev libmeshoptimizer-dev
+      libgtest-dev googletest libcli11-dev nlohmann-json3-dev libtbb-dev
+      python3 python3-numpy python3-scipy)
+[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "== installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# ---- build ----
+echo "== building rigcast (build/)"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${RIGCAST_CMAKE_ARGS:-} >/dev/null
+cmake --build build -j"$jobs"
+
+if [ "$mode" = demo ]; then
+  bash samples/demo.sh build/cli/rigcast out/demo
+  exit 0
+fi
+
+# ---- fuzz smoke: every reader under libFuzzer with address + undefined sanitizers ----
+fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
+echo "== fuzz smoke: ${fuzz_seconds} s per reader (build-fuzz/)"
+cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+      -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
+cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv
+for name in c3d trc csv; do
+  work=build-fuzz/corpus-$name
+  rm -rf "$work"; mkdir -p "$work"
+  if ! build-fuzz/fuzz/fuzz_$name -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \
+       -artifact_prefix=build-fuzz/crash-$name- "$work" fuzz/corpus/$name \
+       > build-fuzz/fuzz_$name.log 2>&1; then
+    tail -n 40 build-fuzz/fuzz_$name.log
+    echo "fuzz_$name: FINDING (see build-fuzz/fuzz_$name.log)" >&2
+    exit 1
+  fi
+  echo "fuzz_$name: no finding; $(grep -Eo 'Done [0-9]+ runs' build-fuzz/fuzz_$name.log | tail -1)"
+done
+
+# ---- the test suite ----
+echo "== ctest"
+cd build
+ctest --output-on-failure -j"$jobs"
