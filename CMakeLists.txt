@@ -80,7 +80,7 @@ function(rigcast_module name dir)
 endfunction()
 
 rigcast_module(io io Eigen3::Eigen nlohmann_json::nlohmann_json)
-rigcast_module(pca pca rigcast::io TBB::tbb)
+rigcast_module(pca pca rigcast::io TBB::tbb nlohmann_json::nlohmann_json)
 rigcast_module(retarget retarget rigcast::pca)
 
 add_subdirectory(cli)

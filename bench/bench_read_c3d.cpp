@@ -68,8 +68,9 @@ int main(int argc, char** argv) {
   std::printf("bench_read_c3d: %d frames x %d markers, %.1f MB (Intel float C3D)\n", frames,
               markers, mb);
   std::printf("  reference read() into memory: %8.0f MB/s\n", raw_mbs);
-  std::printf("  rigcast read_take:            %8.0f MB/s  (%.0f%% of the reference; goal >= 500 "
-              "MB/s)\n",
-              read_mbs, 100 * read_mbs / raw_mbs);
+  std::printf(
+      "  rigcast read_take:            %8.0f MB/s  (%.0f%% of the reference; goal >= 500 "
+      "MB/s)\n",
+      read_mbs, 100 * read_mbs / raw_mbs);
   return 0;
 }

@@ -22,8 +22,9 @@ void print_warnings(const std::vector<std::string>& warnings) {
 
 int main(int argc, char** argv) {
   using namespace rigcast::cli;
-  CLI::App app{"rigcast: one speech motion model, many characters.\n"
-               "Reads facial motion capture, extracts PCA features, retargets onto rigs."};
+  CLI::App app{
+      "rigcast: one speech motion model, many characters.\n"
+      "Reads facial motion capture, extracts PCA features, retargets onto rigs."};
   app.set_version_flag("--version", std::string("rigcast ") + RIGCAST_VERSION);
   app.require_subcommand(1);
   Action action;

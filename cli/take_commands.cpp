@@ -62,18 +62,18 @@ void add_take_commands(CLI::App& app, Action* action) {
   cmd->add_option("output", conv->output, "Output take (.c3d, .trc or .csv)")->required();
   cmd->add_option("--drop", conv->drop, "Remove markers whose whole name matches this regex");
   cmd->add_option_function<std::string>(
-         "--frames",
-         [conv](const std::string& range) {
-           const size_t colon = range.find(':');
-           if (colon == std::string::npos) throw CLI::ValidationError("--frames", "expected A:B");
-           try {
-             conv->first = colon ? std::stoll(range.substr(0, colon)) : 0;
-             conv->end = colon + 1 < range.size() ? std::stoll(range.substr(colon + 1)) : -1;
-           } catch (const std::exception&) {
-             throw CLI::ValidationError("--frames", "expected integers A:B, found " + range);
-           }
-         },
-         "Keep frames A..B-1 (0-based; A: or :B open-ended)");
+      "--frames",
+      [conv](const std::string& range) {
+        const size_t colon = range.find(':');
+        if (colon == std::string::npos) throw CLI::ValidationError("--frames", "expected A:B");
+        try {
+          conv->first = colon ? std::stoll(range.substr(0, colon)) : 0;
+          conv->end = colon + 1 < range.size() ? std::stoll(range.substr(colon + 1)) : -1;
+        } catch (const std::exception&) {
+          throw CLI::ValidationError("--frames", "expected integers A:B, found " + range);
+        }
+      },
+      "Keep frames A..B-1 (0-based; A: or :B open-ended)");
   add_read_options(cmd, &conv->read);
   cmd->callback([conv, action] { *action = [conv] { return run_convert(*conv); }; });
 }

@@ -10,8 +10,7 @@
 
 namespace rigcast {
 
-Status write_file_atomic(const std::string& path,
-                         const std::function<Status(std::FILE*)>& write) {
+Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write) {
   std::string tmpl = path + ".tmp.XXXXXX";
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
@@ -27,8 +26,7 @@ Status write_file_atomic(const std::string& path,
   // Large buffer: writers emit many small pieces.
   std::setvbuf(f, nullptr, _IOFBF, 1 << 20);
   Status s = write(f);
-  if (s.ok() && std::fflush(f) != 0)
-    s = IoError(path + ": write failed: " + std::strerror(errno));
+  if (s.ok() && std::fflush(f) != 0) s = IoError(path + ": write failed: " + std::strerror(errno));
   if (s.ok() && ::fsync(::fileno(f)) != 0 && errno != EINVAL)
     s = IoError(path + ": fsync failed: " + std::strerror(errno));
   if (std::fclose(f) != 0 && s.ok()) s = IoError(path + ": close failed: " + std::strerror(errno));
@@ -46,7 +44,8 @@ Status write_file_atomic(const std::string& path,
 
 Status check_not_same_file(const std::string& input, const std::string& output) {
   if (input == output) return InvalidInput(output + ": output would overwrite the input");
-  struct stat a {}, b {};
+  struct stat a {
+  }, b{};
   if (::stat(input.c_str(), &a) == 0 && ::stat(output.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
       a.st_ino == b.st_ino)
     return InvalidInput(output + ": output is the same file as the input " + input);

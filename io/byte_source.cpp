@@ -68,8 +68,7 @@ Expected<std::unique_ptr<ByteSource>> open_file_source(const std::string& path) 
     ::close(fd);
     return IoError(path + ": not a regular file");
   }
-  return std::unique_ptr<ByteSource>(
-      new FileSource(path, fd, static_cast<uint64_t>(st.st_size)));
+  return std::unique_ptr<ByteSource>(new FileSource(path, fd, static_cast<uint64_t>(st.st_size)));
 }
 
 std::unique_ptr<ByteSource> memory_source(std::span<const uint8_t> bytes, std::string name) {

@@ -34,7 +34,8 @@ std::optional<double> C3dParameters::number(const std::string& group, const std:
   const uint8_t* d = p->data.data() + index * width;
   switch (p->type) {
     case 1:
-      return as_unsigned ? static_cast<double>(d[0]) : static_cast<double>(static_cast<int8_t>(d[0]));
+      return as_unsigned ? static_cast<double>(d[0])
+                         : static_cast<double>(static_cast<int8_t>(d[0]));
     case 2:
       return as_unsigned ? static_cast<double>(c3d_u16(d, processor))
                          : static_cast<double>(c3d_i16(d, processor));
@@ -90,7 +91,8 @@ Expected<C3dParameters> parse_c3d_parameters(std::span<const uint8_t> s, C3dProc
       groups[-id] = name;
     } else if (id > 0) {
       if (body + 2 > size)
-        return InvalidInput(where(body) + "parameter '" + name + "': truncated type and dimensions");
+        return InvalidInput(where(body) + "parameter '" + name +
+                            "': truncated type and dimensions");
       C3dParameter p;
       p.name = name;
       p.offset = base + pos;
@@ -100,8 +102,8 @@ Expected<C3dParameters> parse_c3d_parameters(std::span<const uint8_t> s, C3dProc
                             "': type: expected -1, 1, 2 or 4, found " + std::to_string(p.type));
       const size_t ndims = s[body + 1];
       if (body + 2 + ndims > size)
-        return InvalidInput(where(body + 1) + "parameter '" + name + "': " +
-                            std::to_string(ndims) + " dimensions run past the section");
+        return InvalidInput(where(body + 1) + "parameter '" + name + "': " + std::to_string(ndims) +
+                            " dimensions run past the section");
       uint64_t count = 1;
       const size_t data_at = body + 2 + ndims;
       for (size_t d = 0; d < ndims; ++d) {
@@ -159,15 +161,19 @@ void C3dParameterWriter::group(int id, const std::string& name, const std::strin
 void C3dParameterWriter::int16s(int group_id, const std::string& name,
                                 const std::vector<int16_t>& values, bool scalar) {
   std::vector<uint8_t> data(values.size() * 2);
-  for (size_t i = 0; i < values.size(); ++i) c3d_put_i16(data.data() + 2 * i, values[i], processor_);
-  entry(group_id, name, 2, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())}, data);
+  for (size_t i = 0; i < values.size(); ++i)
+    c3d_put_i16(data.data() + 2 * i, values[i], processor_);
+  entry(group_id, name, 2, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())},
+        data);
 }
 
 void C3dParameterWriter::floats(int group_id, const std::string& name,
                                 const std::vector<float>& values, bool scalar) {
   std::vector<uint8_t> data(values.size() * 4);
-  for (size_t i = 0; i < values.size(); ++i) c3d_put_f32(data.data() + 4 * i, values[i], processor_);
-  entry(group_id, name, 4, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())}, data);
+  for (size_t i = 0; i < values.size(); ++i)
+    c3d_put_f32(data.data() + 4 * i, values[i], processor_);
+  entry(group_id, name, 4, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())},
+        data);
 }
 
 void C3dParameterWriter::strings(int group_id, const std::string& name,
@@ -183,8 +189,7 @@ void C3dParameterWriter::strings(int group_id, const std::string& name,
 }
 
 void C3dParameterWriter::string(int group_id, const std::string& name, const std::string& value) {
-  entry(group_id, name, -1, {int(value.size())},
-        std::vector<uint8_t>(value.begin(), value.end()));
+  entry(group_id, name, -1, {int(value.size())}, std::vector<uint8_t>(value.begin(), value.end()));
 }
 
 std::vector<uint8_t> C3dParameterWriter::bytes() const {

@@ -15,12 +15,12 @@
 namespace rigcast {
 
 struct C3dParameter {
-  std::string group;       // upper case, e.g. "POINT"
-  std::string name;        // upper case, e.g. "LABELS"
-  int8_t type = 0;         // -1 char, 1 byte, 2 int16, 4 float
-  std::vector<int> dims;   // dims[0] varies fastest; char arrays: dims[0] = string length
+  std::string group;          // upper case, e.g. "POINT"
+  std::string name;           // upper case, e.g. "LABELS"
+  int8_t type = 0;            // -1 char, 1 byte, 2 int16, 4 float
+  std::vector<int> dims;      // dims[0] varies fastest; char arrays: dims[0] = string length
   std::vector<uint8_t> data;  // raw bytes, |type| * prod(dims), in the file's encoding
-  uint64_t offset = 0;     // file offset of the entry (for messages)
+  uint64_t offset = 0;        // file offset of the entry (for messages)
 };
 
 struct C3dParameters {

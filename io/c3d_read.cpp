@@ -157,9 +157,10 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
     }
   }
   if (data_block <= param_block)
-    return InvalidInput(file + ": offset 16: data start block: expected a block after the "
-                        "parameters (>= " + std::to_string(param_block + 1) + "), found " +
-                        std::to_string(data_block));
+    return InvalidInput(file +
+                        ": offset 16: data start block: expected a block after the "
+                        "parameters (>= " +
+                        std::to_string(param_block + 1) + "), found " + std::to_string(data_block));
   const uint64_t data_offset = (data_block - 1) * kBlock;
   if (data_offset > size)
     return InvalidInput(file + ": POINT:DATA_START: block " + std::to_string(data_block) +
@@ -177,6 +178,11 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
     frames = *actual_end - *actual_start + 1;
   } else if (long_frames && std::isfinite(*long_frames) && *long_frames > frames) {
     frames = static_cast<uint64_t>(*long_frames);
+  } else if (auto pf = params.number("POINT", "FRAMES", 0, true);
+             pf && static_cast<uint64_t>(*pf) != frames) {
+    warn(warnings, file + ": POINT:FRAMES (" + std::to_string(static_cast<uint64_t>(*pf)) +
+                       ") differs from the header's frame range (" + std::to_string(frames) +
+                       "); using the header");
   }
 
   const uint64_t word = is_float ? 4 : 2;

@@ -33,13 +33,15 @@ Status write_c3d(const MarkerTake& take, std::FILE* out, const C3dWriteOptions& 
   if (points < 1 || points > 65535)
     return InvalidInput("C3D: markers: expected 1..65535, found " + std::to_string(points));
   if (!(take.rate_hz > 0))
-    return InvalidInput("C3D: rate_hz: expected > 0 (the take's frame rate is unknown; pass --rate)");
+    return InvalidInput(
+        "C3D: rate_hz: expected > 0 (the take's frame rate is unknown; pass --rate)");
   if (take.first_frame < 0 || take.first_frame + static_cast<int64_t>(frames) > 0xffffffffLL)
     return InvalidInput("C3D: first_frame: expected 0 .. 2^32 - frames, found " +
                         std::to_string(take.first_frame));
   for (const auto& n : take.names)
     if (n.size() > 255)
-      return InvalidInput("C3D: marker '" + n.substr(0, 32) + "...': labels hold at most 255 chars");
+      return InvalidInput("C3D: marker '" + n.substr(0, 32) +
+                          "...': labels hold at most 255 chars");
   const C3dProcessor proc = opt.processor;
 
   double scale = opt.scale;
@@ -47,7 +49,8 @@ Status write_c3d(const MarkerTake& take, std::FILE* out, const C3dWriteOptions& 
     double max_abs = 0;
     for (Eigen::Index f = 0; f < take.positions.cols(); ++f)
       for (int m = 0; m < points; ++m)
-        if (take.valid(m, f)) max_abs = std::max(max_abs, take.positions.block<3, 1>(3 * m, f).cwiseAbs().maxCoeff());
+        if (take.valid(m, f))
+          max_abs = std::max(max_abs, take.positions.block<3, 1>(3 * m, f).cwiseAbs().maxCoeff());
     scale = max_abs > 0 ? max_abs / 32000.0 : 1.0;
   }
   const float header_scale = opt.integer ? static_cast<float>(scale) : -1.0f;
@@ -64,14 +67,15 @@ Status write_c3d(const MarkerTake& take, std::FILE* out, const C3dWriteOptions& 
   pw.int16s(1, "USED", {static_cast<int16_t>(static_cast<uint16_t>(points))}, true);
   pw.floats(1, "SCALE", {header_scale}, true);
   pw.floats(1, "RATE", {static_cast<float>(take.rate_hz)}, true);
-  pw.int16s(1, "FRAMES", {static_cast<int16_t>(static_cast<uint16_t>(std::min<uint64_t>(frames, 65535)))}, true);
+  pw.int16s(1, "FRAMES",
+            {static_cast<int16_t>(static_cast<uint16_t>(std::min<uint64_t>(frames, 65535)))}, true);
   if (frames > 65535) pw.floats(1, "LONG_FRAMES", {static_cast<float>(frames)}, true);
   size_t longest = 1;
   for (const auto& n : take.names) longest = std::max(longest, n.size());
   const size_t per_chunk = std::min<size_t>(255, std::max<size_t>(1, 30000 / longest));
   for (size_t at = 0, k = 1; at < take.names.size(); at += per_chunk, ++k) {
-    std::vector<std::string> chunk(take.names.begin() + at,
-                                   take.names.begin() + std::min(take.names.size(), at + per_chunk));
+    std::vector<std::string> chunk(
+        take.names.begin() + at, take.names.begin() + std::min(take.names.size(), at + per_chunk));
     pw.strings(1, k == 1 ? "LABELS" : "LABELS" + std::to_string(k), chunk);
   }
   pw.string(1, "UNITS", "mm");

@@ -4,9 +4,8 @@
 // 4 KiB pages, 0.007 s with transparent huge pages). Asking for huge pages fixes that.
 #pragma once
 
-#include <cstddef>
-
 #include <Eigen/Core>
+#include <cstddef>
 
 namespace rigcast {
 

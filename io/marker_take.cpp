@@ -1,11 +1,11 @@
 #include "rigcast/io/marker_take.h"
 
 #include <cmath>
-
-#include "rigcast/io/huge_pages.h"
 #include <limits>
 #include <regex>
 #include <unordered_set>
+
+#include "rigcast/io/huge_pages.h"
 
 namespace rigcast {
 
@@ -55,8 +55,8 @@ MarkerTake make_empty_take(std::vector<std::string> names, int frames) {
 }
 
 void set_missing(MarkerTake& take, int marker, int frame) {
-  take.positions.block<3, 1>(3 * marker, frame).setConstant(
-      std::numeric_limits<double>::quiet_NaN());
+  take.positions.block<3, 1>(3 * marker, frame)
+      .setConstant(std::numeric_limits<double>::quiet_NaN());
   take.valid(marker, frame) = 0;
 }
 
@@ -66,10 +66,11 @@ void update_validity(MarkerTake& take) {
   for (Eigen::Index f = 0; f < take.positions.cols(); ++f) {
     const double* col = take.positions.col(f).data();
     for (Eigen::Index i = 0; i < m; ++i) {
-      const bool ok =
-          std::isfinite(col[3 * i]) && std::isfinite(col[3 * i + 1]) && std::isfinite(col[3 * i + 2]);
+      const bool ok = std::isfinite(col[3 * i]) && std::isfinite(col[3 * i + 1]) &&
+                      std::isfinite(col[3 * i + 2]);
       take.valid(i, f) = ok ? 1 : 0;
-      if (!ok) take.positions.block<3, 1>(3 * i, f).setConstant(std::numeric_limits<double>::quiet_NaN());
+      if (!ok)
+        take.positions.block<3, 1>(3 * i, f).setConstant(std::numeric_limits<double>::quiet_NaN());
     }
   }
 }

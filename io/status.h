@@ -42,7 +42,7 @@ inline Status Internal(std::string message) { return {StatusCode::kInternal, std
 template <typename T>
 class [[nodiscard]] Expected {
  public:
-  Expected(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Expected(T value) : v_(std::move(value)) {}        // NOLINT: implicit by design
   Expected(Status status) : v_(std::move(status)) {  // NOLINT: implicit by design
     assert(!std::get<Status>(v_).ok() && "Expected built from an OK status");
   }
@@ -68,8 +68,8 @@ class [[nodiscard]] Expected {
 }  // namespace rigcast
 
 // Propagates a non-OK Status from an expression returning Status.
-#define RIGCAST_RETURN_IF_ERROR(expr)     \
-  do {                                    \
-    ::rigcast::Status rigcast_s_ = (expr); \
+#define RIGCAST_RETURN_IF_ERROR(expr)        \
+  do {                                       \
+    ::rigcast::Status rigcast_s_ = (expr);   \
     if (!rigcast_s_.ok()) return rigcast_s_; \
   } while (0)

@@ -19,8 +19,8 @@ Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warni
   const int64_t end = o.end < 0 ? n : o.end;
   if (o.first < 0 || o.first >= end || end > n)
     return InvalidInput(o.input + ": --frames " + std::to_string(o.first) + ":" +
-                        std::to_string(o.end) + ": expected a non-empty range inside 0:" +
-                        std::to_string(n));
+                        std::to_string(o.end) +
+                        ": expected a non-empty range inside 0:" + std::to_string(n));
   if (o.first > 0 || end < n) {
     const Eigen::Index a = o.first, c = end - o.first;
     take->positions = take->positions.middleCols(a, c).eval();

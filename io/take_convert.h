@@ -12,8 +12,8 @@ namespace rigcast {
 struct TakeConvertOptions {
   std::string input;
   std::string output;
-  TakeReadOptions read;   // units / scale / rate overrides
-  std::string drop;       // regex of marker names to remove; empty = keep all
+  TakeReadOptions read;  // units / scale / rate overrides
+  std::string drop;      // regex of marker names to remove; empty = keep all
   // Frame range to keep, as 0-based indices [first, end); end < 0 = to the last frame.
   int64_t first = 0;
   int64_t end = -1;

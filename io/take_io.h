@@ -10,6 +10,7 @@
 #include "rigcast/io/byte_source.h"
 #include "rigcast/io/marker_take.h"
 #include "rigcast/io/status.h"
+#include "rigcast/io/take_read_options.h"
 
 namespace rigcast {
 
@@ -20,14 +21,6 @@ const char* format_name(TakeFormat format);
 
 // Recognises a format from the first bytes of a file (512 are enough).
 TakeFormat detect_take_format(std::span<const uint8_t> head);
-
-struct TakeReadOptions {
-  // Units of text formats that do not declare them ("mm", "cm", "m"); empty = the file's own
-  // declaration, or mm where it has none. Overrides a declaration when set.
-  std::string units;
-  double scale = 1.0;   // extra factor after unit conversion (e.g. BlenderFace's glue-dot scale)
-  double rate_hz = 0.0; // > 0: use this frame rate instead of the file's
-};
 
 // Reads a take; warnings (recoverable problems: truncated data, renamed duplicate labels, ...)
 // are appended to *warnings when given. Errors name the file and what is wrong where.

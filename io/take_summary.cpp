@@ -47,8 +47,7 @@ std::string take_summary_text(const MarkerTake& take, const std::string& file) {
                 "  markers %d, frames %d (first %lld), rate %s, duration %.3f s\n"
                 "  units mm (file: %s), missing %lld marker-frames (%.2f %%)\n",
                 take.marker_count(), take.frame_count(), static_cast<long long>(take.first_frame),
-                rate.c_str(),
-                take.rate_hz > 0 ? take.frame_count() / take.rate_hz : 0.0,
+                rate.c_str(), take.rate_hz > 0 ? take.frame_count() / take.rate_hz : 0.0,
                 meta(take, "original_units").empty() ? "mm" : meta(take, "original_units").c_str(),
                 static_cast<long long>(take.missing_count()),
                 samples > 0 ? 100.0 * take.missing_count() / samples : 0.0);

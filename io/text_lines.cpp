@@ -7,6 +7,7 @@
 #include <limits>
 #include <system_error>
 
+#include "rigcast/io/huge_pages.h"
 #include "rigcast/io/units.h"
 
 namespace rigcast::text {
@@ -262,6 +263,7 @@ Status parse_marker_rows(LineReader lines, const RowLayout& layout, const std::s
   const double nan = std::numeric_limits<double>::quiet_NaN();
   out->positions.resize(static_cast<Eigen::Index>(nc), rows);
   out->valid.resize(m, rows);
+  advise_huge_pages(out->positions);
   out->first_frame = 1;
   out->frame_gap_line = 0;
   out->first_time = nan;

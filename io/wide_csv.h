@@ -11,7 +11,7 @@
 #include "rigcast/io/byte_source.h"
 #include "rigcast/io/marker_take.h"
 #include "rigcast/io/status.h"
-#include "rigcast/io/take_io.h"
+#include "rigcast/io/take_read_options.h"
 
 namespace rigcast {
 

@@ -25,7 +25,8 @@ struct RigidFit {
 // best proper rotation is returned instead (Umeyama 1991), so det(R) = +1 always.
 // Errors: shapes differ; a non-finite coordinate or weight; a negative weight; fewer than 3
 // points of positive weight; a degenerate configuration (all points of positive weight on one
-// line, where the rotation about that line is undetermined).
+// line, where the rotation about that line is undetermined; judged by the ratio of the
+// second to the first principal spread of the source, below about 1e-12).
 Expected<RigidFit> rigid_fit(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                              const Eigen::VectorXd& weights = Eigen::VectorXd());
 

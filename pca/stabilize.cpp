@@ -12,7 +12,8 @@
 namespace rigcast {
 namespace {
 
-constexpr int kReferenceRefinements = 3;
+constexpr int kReferenceRefinements = 2;
+constexpr size_t kBlockFrames = 1024;
 
 Expected<std::vector<int>> stable_indices(const MarkerTake& take,
                                           const std::vector<std::string>& stable_markers) {
@@ -55,20 +56,45 @@ Expected<Eigen::Matrix3Xd> stable_reference(const MarkerTake& take,
     return InvalidInput("stable reference: no frame has all " +
                         std::to_string(stable_markers.size()) + " stable markers valid");
   const Eigen::Index s = static_cast<Eigen::Index>(idx->size());
-  Eigen::Matrix3Xd mean = Eigen::Matrix3Xd::Zero(3, s);
-  for (int f : frames) mean += stable_shape(take, *idx, f);
-  mean /= static_cast<double>(frames.size());
-  for (int iter = 0; iter < kReferenceRefinements; ++iter) {
-    Eigen::Matrix3Xd next = Eigen::Matrix3Xd::Zero(3, s);
-    for (int f : frames) {
-      const Eigen::Matrix3Xd shape = stable_shape(take, *idx, f);
-      auto fit = rigid_fit(shape, mean);
-      if (!fit.ok()) return InvalidInput("stable reference: " + fit.status().message());
-      next += fit->apply(shape);
+  // Sums over fixed blocks of frames, added in order: parallel, yet independent of threads.
+  const size_t blocks = (frames.size() + kBlockFrames - 1) / kBlockFrames;
+  auto mean_shape = [&](const Eigen::Matrix3Xd* onto) -> Expected<Eigen::Matrix3Xd> {
+    std::vector<Eigen::Matrix3Xd> sums(blocks, Eigen::Matrix3Xd::Zero(3, s));
+    std::vector<uint8_t> failed(blocks, 0);
+    tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
+      const size_t end = std::min(frames.size(), (b + 1) * kBlockFrames);
+      for (size_t i = b * kBlockFrames; i < end; ++i) {
+        const Eigen::Matrix3Xd shape = stable_shape(take, *idx, frames[i]);
+        if (!onto) {
+          sums[b] += shape;
+          continue;
+        }
+        auto fit = rigid_fit(shape, *onto);
+        if (!fit.ok()) {
+          failed[b] = 1;
+          return;
+        }
+        sums[b] += fit->apply(shape);
+      }
+    });
+    Eigen::Matrix3Xd total = Eigen::Matrix3Xd::Zero(3, s);
+    for (size_t b = 0; b < blocks; ++b) {
+      if (failed[b])
+        return InvalidInput("stable reference: the stable markers are collinear in a frame");
+      total += sums[b];
     }
-    mean = next / static_cast<double>(frames.size());
+    return Eigen::Matrix3Xd(total / static_cast<double>(frames.size()));
+  };
+  auto mean = mean_shape(nullptr);
+  for (int iter = 0; mean.ok() && iter < kReferenceRefinements; ++iter) {
+    const Eigen::Matrix3Xd current = *mean;
+    mean = mean_shape(&current);
   }
-  return mean;
+  if (!mean.ok()) return mean.status();
+  const Eigen::Matrix3Xd centred = mean->colwise() - mean->rowwise().mean();
+  if (!rigid_fit(centred, centred).ok())
+    return InvalidInput("stable reference: the mean stable shape is collinear");
+  return *mean;
 }
 
 Expected<StabilizeReport> stabilize(MarkerTake& take,

@@ -35,7 +35,7 @@ struct StabilizeReport {
 
 // The mean shape of the stable markers over the frames of `take` where all of them are valid
 // (3 x S, mm, in the order of `stable_markers`): a Procrustes mean. It starts from the plain
-// per-marker mean of those frames and refines it 3 times by rigidly fitting every such frame
+// per-marker mean of those frames and refines it twice by rigidly fitting every such frame
 // onto the current mean and averaging the fitted shapes, so head rotation within the take does
 // not blur it. Its coordinates stay close to the take's own (mean head pose).
 // Errors: a name not in the take, a duplicate name, fewer than 3 names, no frame with all

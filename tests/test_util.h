@@ -40,6 +40,6 @@ class TempDir {
 }  // namespace rigcast::test
 
 // Conformance tests need ../shared/data; without it they say so once and stop.
-#define RIGCAST_REQUIRE_SHARED_DATA()                                  \
-  const std::string shared = ::rigcast::test::shared_data();           \
+#define RIGCAST_REQUIRE_SHARED_DATA()                        \
+  const std::string shared = ::rigcast::test::shared_data(); \
   if (shared.empty()) GTEST_SKIP() << "skipped: no shared data"

@@ -77,7 +77,6 @@ size_t param_data_offset(const Bytes& file, const std::string& group, const std:
 void put_f32(Bytes& b, size_t at, float v) { std::memcpy(b.data() + at, &v, 4); }
 void put_u16(Bytes& b, size_t at, uint16_t v) { std::memcpy(b.data() + at, &v, 2); }
 
-
 struct BadFile {
   std::string name;
   Bytes bytes;
@@ -166,30 +165,29 @@ std::vector<BadFile> corpus() {
   c.push_back({"trc_marker_count_mismatch.trc",
                as_bytes(trc("100\t100\t2\t3\tmm\t100\t1\t2", names1, xyz1,
                             "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\t5\t6\n"))});
-  c.push_back({"trc_non_numeric.trc",
-               as_bytes(trc(vals, names1, xyz1, "1\t0\t1\t2\tabc\t4\t5\t6\n"))});
+  c.push_back(
+      {"trc_non_numeric.trc", as_bytes(trc(vals, names1, xyz1, "1\t0\t1\t2\tabc\t4\t5\t6\n"))});
   c.push_back({"trc_short_row.trc", as_bytes(trc(vals, names1, xyz1, "1\t0\t1\t2\t3\n"))});
-  c.push_back({"trc_negative_rate.trc",
-               as_bytes(trc("-100\t100\t2\t2\tmm\t100\t1\t2", names1, xyz1,
-                            "1\t0\t1\t2\t3\t4\t5\t6\n"))});
+  c.push_back({"trc_negative_rate.trc", as_bytes(trc("-100\t100\t2\t2\tmm\t100\t1\t2", names1, xyz1,
+                                                     "1\t0\t1\t2\t3\t4\t5\t6\n"))});
   c.push_back({"trc_empty_marker_name.trc",
                as_bytes(trc(vals, "Frame#\tTime\t\t\t\tB\t\t", xyz1, "1\t0\t1\t2\t3\t4\t5\t6\n"))});
   c.push_back({"trc_no_rows.trc", as_bytes(trc(vals, names1, xyz1, ""))});
-  c.push_back({"trc_unknown_units.trc",
-               as_bytes(trc("100\t100\t1\t2\tfurlongs\t100\t1\t1", names1, xyz1,
-                            "1\t0\t1\t2\t3\t4\t5\t6\n"))});
-  c.push_back({"trc_absurd_marker_count.trc",
-               as_bytes(trc("100\t100\t2\t99999999\tmm\t100\t1\t2", names1, xyz1,
-                            "1\t0\t1\t2\t3\t4\t5\t6\n"))});
+  c.push_back({"trc_unknown_units.trc", as_bytes(trc("100\t100\t1\t2\tfurlongs\t100\t1\t1", names1,
+                                                     xyz1, "1\t0\t1\t2\t3\t4\t5\t6\n"))});
+  c.push_back(
+      {"trc_absurd_marker_count.trc", as_bytes(trc("100\t100\t2\t99999999\tmm\t100\t1\t2", names1,
+                                                   xyz1, "1\t0\t1\t2\t3\t4\t5\t6\n"))});
   // ---- CSV ----
-  c.push_back({"csv_mismatched_columns.csv",
-               as_bytes("frame,time,a_x,a_y,a_z\n1,0,1,2,3\n2,0.01,1,2\n")});
+  c.push_back(
+      {"csv_mismatched_columns.csv", as_bytes("frame,time,a_x,a_y,a_z\n1,0,1,2,3\n2,0.01,1,2\n")});
   c.push_back({"csv_extra_columns.csv", as_bytes("frame,time,a_x,a_y,a_z\n1,0,1,2,3,4,5\n")});
   c.push_back({"csv_non_numeric.csv", as_bytes("frame;a_x;a_y;a_z\n1;1;two;3\n")});
   c.push_back({"csv_header_only.csv", as_bytes("frame,time,a_x,a_y,a_z\n")});
   c.push_back({"csv_incomplete_triple.csv", as_bytes("frame,a_x,a_y\n1,1,2\n")});
-  c.push_back({"motive_truncated_header.csv",
-               as_bytes("Format Version,1.23,Take Name,t,Export Frame Rate,120\n\nType,,Marker\n")});
+  c.push_back(
+      {"motive_truncated_header.csv",
+       as_bytes("Format Version,1.23,Take Name,t,Export Frame Rate,120\n\nType,,Marker\n")});
   c.push_back({"motive_no_markers.csv",
                as_bytes("Format Version,1.23,Take Name,t,Export Frame Rate,120,Length Units,"
                         "Millimeters\n\nType,,Rigid Body,Rigid Body,Rigid Body\nName,,rb,rb,rb\n"

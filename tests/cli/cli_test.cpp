@@ -14,8 +14,9 @@ namespace {
 
 std::pair<int, std::string> run(const std::string& args, const test::TempDir& dir) {
   const std::string out = dir.file("cli_out.txt");
-  const int status = std::system(("timeout 60 '" + std::string(RIGCAST_EXE) + "' " + args +
-                                  " >'" + out + "' 2>&1 </dev/null").c_str());
+  const int status = std::system(
+      ("timeout 60 '" + std::string(RIGCAST_EXE) + "' " + args + " >'" + out + "' 2>&1 </dev/null")
+          .c_str());
   std::ifstream f(out);
   std::stringstream ss;
   ss << f.rdbuf();
@@ -81,9 +82,9 @@ TEST(Cli, ConvertBetweenAllFormatsKeepsTheData) {
 TEST(Cli, ConvertDropsMarkersAndCutsFrames) {
   test::TempDir dir;
   ASSERT_TRUE(write_take(small_take(), dir.file("a.c3d")).ok());
-  auto [rc, out] = run("convert '" + dir.file("a.c3d") + "' '" + dir.file("b.c3d") +
-                           "' --drop 'N.*' --frames 5:15",
-                       dir);
+  auto [rc, out] = run(
+      "convert '" + dir.file("a.c3d") + "' '" + dir.file("b.c3d") + "' --drop 'N.*' --frames 5:15",
+      dir);
   ASSERT_EQ(rc, 0) << out;
   auto back = read_take(dir.file("b.c3d"));
   ASSERT_TRUE(back.ok());

@@ -83,10 +83,9 @@ TEST_P(C3dEncodingTest, RoundTripsEveryProcessorAndStorage) {
     for (int m = 0; m < 7; ++m)
       if (take.valid(m, f))
         max_err = std::max(
-            max_err,
-            (back->positions.block<3, 1>(3 * m, f) - take.positions.block<3, 1>(3 * m, f))
-                .cwiseAbs()
-                .maxCoeff());
+            max_err, (back->positions.block<3, 1>(3 * m, f) - take.positions.block<3, 1>(3 * m, f))
+                         .cwiseAbs()
+                         .maxCoeff());
   if (GetParam().integer) {
     EXPECT_GT(step, 0);
     EXPECT_LE(max_err, step / 2 * (1 + 1e-9));
@@ -109,7 +108,8 @@ TEST(C3dEncoding, ProcessorsGiveDifferentBytesForTheSameTake) {
   C3dWriteOptions a, b, c;
   b.processor = C3dProcessor::kDec;
   c.processor = C3dProcessor::kMips;
-  const auto ba = write_to_bytes(take, a), bb = write_to_bytes(take, b), bc = write_to_bytes(take, c);
+  const auto ba = write_to_bytes(take, a), bb = write_to_bytes(take, b),
+             bc = write_to_bytes(take, c);
   EXPECT_NE(ba, bb);
   EXPECT_NE(ba, bc);
   EXPECT_EQ(ba[512 + 3], 84);
@@ -251,19 +251,18 @@ TEST_P(C3dConformanceFiles, LoadWithExpectedCounts) {
 }
 
 // Qualisys: ezc3d counts frames from 0 (704..1043); the header word is 705.
-INSTANTIATE_TEST_SUITE_P(
-    Ezc3dFiles, C3dConformanceFiles,
-    ::testing::Values(ConformanceCase{"Vicon.c3d", 51, 100, 580, 1},
-                      ConformanceCase{"Qualisys.c3d", 55, 200, 340, 705},
-                      ConformanceCase{"Optotrak.c3d", 54, 30, 29, 1},
-                      ConformanceCase{"BTS.c3d", 22, 100, 675, 1},
-                      ConformanceCase{"FP_Type1.c3d", 22, 100, 634, 1},
-                      ConformanceCase{"FP_Type3.c3d", 34, 250, 2, 1166},
-                      ConformanceCase{"read_NOTworking2.c3d", 23, 25, 670, 0}),
-    [](const auto& info) {
-      std::string n = info.param.file;
-      return n.substr(0, n.find('.'));
-    });
+INSTANTIATE_TEST_SUITE_P(Ezc3dFiles, C3dConformanceFiles,
+                         ::testing::Values(ConformanceCase{"Vicon.c3d", 51, 100, 580, 1},
+                                           ConformanceCase{"Qualisys.c3d", 55, 200, 340, 705},
+                                           ConformanceCase{"Optotrak.c3d", 54, 30, 29, 1},
+                                           ConformanceCase{"BTS.c3d", 22, 100, 675, 1},
+                                           ConformanceCase{"FP_Type1.c3d", 22, 100, 634, 1},
+                                           ConformanceCase{"FP_Type3.c3d", 34, 250, 2, 1166},
+                                           ConformanceCase{"read_NOTworking2.c3d", 23, 25, 670, 0}),
+                         [](const auto& info) {
+                           std::string n = info.param.file;
+                           return n.substr(0, n.find('.'));
+                         });
 
 TEST(C3dConformance, OptotrakIsTruncatedTo29FramesWithAWarning) {
   RIGCAST_REQUIRE_SHARED_DATA();

@@ -3,9 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
+#include "rigcast/io/take_io.h"
 #include "rigcast/pca/evaluation.h"
 #include "rigcast/pca/marker_selection.h"
 #include "rigcast/pca/stabilize.h"
@@ -14,51 +13,17 @@
 namespace rigcast {
 namespace {
 
-// Minimal TRC reader for these two files (tab separated; 5 header lines, a blank line, rows
-// "frame time x y z ..."; mm). TODO(lead): switch to read_take once io/trc.h has landed.
-MarkerTake read_trc_for_test(const std::string& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << path;
-  std::string line;
-  std::vector<std::string> header;
-  for (int i = 0; i < 5 && std::getline(in, line); ++i) header.push_back(line);
-  std::vector<std::string> names;
-  {
-    std::stringstream ss(header.at(3));
-    std::string cell;
-    int col = 0;
-    while (std::getline(ss, cell, '\t')) {
-      if (!cell.empty() && cell.back() == '\r') cell.pop_back();
-      if (col++ >= 2 && !cell.empty()) names.push_back(cell);
-    }
-  }
-  std::vector<std::vector<double>> rows;
-  while (std::getline(in, line)) {
-    if (line.empty() || line == "\r") continue;
-    std::stringstream ss(line);
-    std::string cell;
-    std::vector<double> row;
-    int col = 0;
-    while (std::getline(ss, cell, '\t')) {
-      if (col++ < 2) continue;
-      row.push_back(cell.empty() ? NAN : std::stod(cell));
-    }
-    row.resize(3 * names.size(), NAN);
-    rows.push_back(std::move(row));
-  }
-  MarkerTake take = make_empty_take(names, static_cast<int>(rows.size()));
-  take.rate_hz = 60;
-  for (size_t f = 0; f < rows.size(); ++f)
-    for (size_t r = 0; r < rows[f].size(); ++r) take.positions(r, f) = rows[f][r];
-  update_validity(take);
-  return take;
+MarkerTake read_for_test(const std::string& path) {
+  auto take = read_take(path);
+  EXPECT_TRUE(take.ok()) << take.status().message();
+  return take.ok() ? std::move(take).value() : MarkerTake{};
 }
 
 TEST(AnimFaceConformance, SelfBeatsAllBeatsHeldOut) {
   RIGCAST_REQUIRE_SHARED_DATA();
   const std::string dir = shared + "/mocap/animface/";
-  std::vector<Speaker> speakers = {{"cheeks", {read_trc_for_test(dir + "CheeksMoCap.trc")}},
-                                   {"eyebrows", {read_trc_for_test(dir + "EyebrowsMoCap.trc")}}};
+  std::vector<Speaker> speakers = {{"cheeks", {read_for_test(dir + "CheeksMoCap.trc")}},
+                                   {"eyebrows", {read_for_test(dir + "EyebrowsMoCap.trc")}}};
   ASSERT_EQ(speakers[0].takes[0].marker_count(), 41);
   ASSERT_EQ(speakers[0].takes[0].frame_count(), 1499);
   ASSERT_EQ(speakers[1].takes[0].frame_count(), 902);
