@@ -15,4 +15,17 @@ for take in cheeks eyebrows; do
   "$rigcast" info --json "$out/$take.csv" > "$out/$take.info.json"
   python3 -c "import json,sys; j=json.load(open(sys.argv[1])); print(f\"{sys.argv[1]}: {len(j['markers'])} markers, {j['frames']} frames at {j['rate_hz']} Hz, {j['missing']} missing\")" "$out/$take.info.json"
 done
-echo "== demo done: outputs in $out"
+# The paper's method on the two takes as two "speakers": stabilise on forehead + nose bridge,
+# drop the eye markers (33 markers = 99 dims), evaluate every k and condition.
+corpus=(--speaker "cheeks=$here/animface_cheeks.c3d" --speaker "eyebrows=$here/animface_eyebrows.c3d"
+        --stabilize ForeHead_M,ForeHead_L,ForeHead_R,NoseTop --drop 'Leye_.*|Reye_.*')
+echo "== rigcast pca evaluate (the paper's objective evaluation)"
+"$rigcast" pca evaluate "${corpus[@]}" --out "$out/pca_evaluation"
+echo "== rigcast pca fit / project / reconstruct (k = 33, as the paper chose)"
+"$rigcast" pca fit "${corpus[@]}" --out "$out/basis.json"
+"$rigcast" pca project --basis "$out/basis.json" --markers "$here/animface_cheeks.c3d" --k 33 \
+  --out "$out/cheeks_k33.f32"
+"$rigcast" pca reconstruct --basis "$out/basis.json" --params "$out/cheeks_k33.f32" \
+  --mean-from "$here/animface_cheeks.c3d" --out "$out/cheeks_k33.c3d"
+"$rigcast" info "$out/cheeks_k33.c3d" | head -3
+echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html)"

@@ -13,7 +13,7 @@ jobs=${RIGCAST_JOBS:-2}
 pkgs=(cmake make g++ git pkg-config
       libeigen3-dev libtinygltf-dev libassimp-dev libopenmesh-dev libmeshoptimizer-dev
       libgtest-dev googletest libcli11-dev nlohmann-json3-dev libtbb-dev
-      python3 python3-numpy python3-scipy)
+      python3 python3-numpy python3-scipy librsvg2-bin)
 [ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do

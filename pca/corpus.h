@@ -1,0 +1,64 @@
+// A corpus of speakers as the CLI names it ("nke=a.c3d,b.c3d"), read take by take, stabilised,
+// reduced to the chosen markers and summarised as per-speaker scatter matrices. Only one take is
+// in memory at a time: a paper-sized corpus (3 x 66,000 frames) never sits in RAM whole.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rigcast/io/marker_take.h"
+#include "rigcast/io/status.h"
+#include "rigcast/io/take_read_options.h"
+#include "rigcast/pca/marker_selection.h"
+#include "rigcast/pca/scatter.h"
+#include "rigcast/pca/stabilize.h"
+
+namespace rigcast {
+
+struct SpeakerSpec {
+  std::string name;
+  std::vector<std::string> files;  // the speaker's takes, stacked in this order
+};
+
+// "NAME=FILE[,FILE...]" -> spec; errors name the argument.
+Expected<SpeakerSpec> parse_speaker_spec(const std::string& spec);
+
+struct CorpusOptions {
+  std::vector<SpeakerSpec> speakers;
+  // stable_markers empty = no stabilisation; reference empty = the mean stable shape of the
+  // first take of the first speaker.
+  StabilizeSettings stabilization;
+  MarkerSelection selection;  // applied after stabilisation
+  TakeReadOptions read;
+};
+
+struct TakeNote {
+  std::string speaker, file;
+  int frames = 0;
+  int stabilisation_excluded = 0;  // frames with < 3 valid stable markers
+  double residual_rms_mm = 0, residual_max_mm = 0;
+};
+
+struct CorpusScatter {
+  std::vector<SpeakerScatter> speakers;  // in the order given
+  StabilizeSettings stabilization;       // as applied, reference filled in
+  std::vector<TakeNote> takes;
+  std::vector<std::string> warnings;  // from the readers
+};
+
+Expected<CorpusScatter> corpus_scatter(const CorpusOptions& options);
+
+// One take prepared as a corpus take was: read, stabilised onto settings.reference (when
+// stable markers are set), then reduced to `names` in that order. Errors name missing markers.
+Expected<MarkerTake> prepared_take(const std::string& file, const StabilizeSettings& settings,
+                                   const std::vector<std::string>& names,
+                                   const TakeReadOptions& read, std::vector<std::string>* warnings);
+
+// Pools per-take scatters of one speaker (parallel-axis theorem): the result equals the scatter
+// of the takes' valid frames stacked.
+SpeakerScatter pooled_scatter(const std::vector<SpeakerScatter>& parts, const std::string& speaker);
+
+// Keeps the markers `names`, in that order; an error names the first one the take lacks.
+Status reorder_markers(MarkerTake& take, const std::vector<std::string>& names);
+
+}  // namespace rigcast
