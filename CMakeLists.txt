@@ -28,6 +28,10 @@ find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(nlohmann_json REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(TBB REQUIRED CONFIG)
+find_package(TinyGLTF REQUIRED CONFIG)
+find_package(assimp 5.2 REQUIRED CONFIG)
+find_package(OpenMesh REQUIRED CONFIG)
+find_package(meshoptimizer REQUIRED CONFIG)
 
 # Sources include rigcast headers as "rigcast/<module>/<file>.h", the same path they are
 # installed under; in the build tree that prefix is a link to the source tree.
@@ -80,6 +84,9 @@ function(rigcast_module name dir)
 endfunction()
 
 rigcast_module(io io Eigen3::Eigen nlohmann_json::nlohmann_json)
+# Character loaders (glTF/GLB incl. gltfpack output, Assimp formats, OBJ folders).
+target_link_libraries(rigcast_io PRIVATE TinyGLTF::TinyGLTF assimp::assimp OpenMeshCore
+                      meshoptimizer::meshoptimizer)
 rigcast_module(pca pca rigcast::io TBB::tbb nlohmann_json::nlohmann_json)
 rigcast_module(retarget retarget rigcast::pca)
 

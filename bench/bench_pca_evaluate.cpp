@@ -4,10 +4,17 @@
 // Reference in the same run: bench/pca_evaluate_numpy.py, the same scatter-matrix evaluation
 // in numpy on the same files, which also checks its RMSE table against rigcast's.
 //
-//     build/bench/bench_pca_evaluate [frames per speaker = 66000] [repetitions = 5]
+//     build/bench/bench_pca_evaluate [frames per speaker = 66000] [repetitions = 5] [RIGCAST]
+//
+// With RIGCAST (the path of the rigcast executable, e.g. build/cli/rigcast) it also times the
+// whole process `rigcast pca evaluate --stabilize ... --no-png` on the same files, with its
+// peak RSS.
 //
 // Prints numbers, asserts nothing.
+#include <fcntl.h>
+#include <spawn.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -30,6 +37,8 @@
 #ifndef RIGCAST_SOURCE_DIR
 #define RIGCAST_SOURCE_DIR "."
 #endif
+
+extern char** environ;
 
 namespace {
 
@@ -166,6 +175,28 @@ bool run_once(const std::vector<std::string>& files, bool stabilise, Run& run,
   return true;
 }
 
+// Runs argv (no shell, output discarded); wall seconds and the child's peak RSS in MB, or
+// false when it could not be started or failed.
+bool run_process(std::vector<std::string> args, double& seconds, double& rss_mb) {
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  const auto t0 = Clock::now();
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return false;
+  int status = 0;
+  rusage ru{};
+  if (::wait4(pid, &status, 0, &ru) != pid) return false;
+  seconds = seconds_since(t0);
+  rss_mb = static_cast<double>(ru.ru_maxrss) * 1024.0 / 1e6;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
 Run median_run(const std::vector<Run>& runs) {
   Run m;
   std::vector<double> v;
@@ -199,6 +230,43 @@ int main(int argc, char** argv) {
   for (const auto& f : files) file_mb += static_cast<double>(fs::file_size(f)) / 1e6;
   const double data_mb = 3.0 * frames * 3 * kMarkers * sizeof(double) / 1e6;
 
+  // The command line tool, whole process.
+  // Run first, before this process's own peak grows: a spawned child starts out with its
+  // parent's peak RSS (Linux carries ru_maxrss across exec), so only a child peak above the
+  // bench's peak so far is the child's own.
+  std::string cli_line;
+  if (argc > 3) {
+    const double parent_peak = peak_rss_mb();
+    std::vector<std::string> args = {argv[3], "pca", "evaluate"};
+    for (size_t i = 0; i < files.size(); ++i) {
+      args.push_back("--speaker");
+      args.push_back(std::string(kSpeakers[i]) + "=" + files[i]);
+    }
+    std::string stable;
+    for (int m = 0; m < kStable; ++m) stable += (m ? "," : "") + marker_names()[m];
+    for (const char* a : {"--stabilize", stable.c_str(), "--no-png", "--out"}) args.push_back(a);
+    args.push_back((dir / "cli_report").string());
+    std::vector<double> t, r;
+    bool ok = true;
+    for (int i = 0; i < reps && ok; ++i) {
+      double sec = 0, mb = 0;
+      ok = run_process(args, sec, mb);
+      t.push_back(sec);
+      r.push_back(mb);
+    }
+    char buf[512];
+    const double peak = *std::max_element(r.begin(), r.end());
+    if (!ok)
+      std::snprintf(buf, sizeof buf, "  %s pca evaluate: failed (run it by hand to see why)\n",
+                    argv[3]);
+    else
+      std::snprintf(buf, sizeof buf,
+                    "  rigcast pca evaluate --stabilize (whole process, report without PNG): "
+                    "%.3f s (median of %d; goal <= 0.5 s), peak RSS %s%.1f MB = %.2fx the data\n",
+                    median(t), reps, peak > parent_peak ? "" : "<= ", peak, peak / data_mb);
+    cli_line = buf;
+  }
+
   std::vector<Run> with_stab, without_stab;
   rigcast::PcaEvaluation plain;
   for (int i = 0; i < reps; ++i) {
@@ -228,7 +296,7 @@ int main(int argc, char** argv) {
       std::max(1u, std::thread::hardware_concurrency()));
   std::printf(
       "  (a) read + stabilise (%d stable markers) + evaluate: %.3f s  (median of %d; "
-      "read %.3f, stabilise %.3f, evaluate %.3f; goal <= 0.5 s)\n",
+      "phases, each its own median: read %.3f, stabilise %.3f, evaluate %.3f; goal <= 0.5 s)\n",
       kStable, a.total, reps, a.read, a.stabilize, a.evaluate);
   std::printf(
       "  (b) read + evaluate, no stabilisation:              %.3f s  (read %.3f, "
@@ -273,6 +341,7 @@ int main(int argc, char** argv) {
           "%d runs incl. start-up\n",
           numpy_s, b.total, numpy_s / b.total, numpy_s / a.total, wall, reps);
   }
+  std::printf("%s", cli_line.c_str());
   std::error_code ec;
   fs::remove_all(dir, ec);
   return 0;

@@ -208,10 +208,19 @@ def main(argv):
     if compare:
         ref = read_rigcast_csv(compare)
         missing = set(table) ^ set(ref)
-        diff = max(abs(table[k] - ref[k]) for k in table if k in ref)
-        print("numpy vs rigcast %s: max |diff| = %.3g mm over %d values%s"
-              % (os.path.basename(compare), diff, len(ref),
-                 "" if not missing else ", %d keys in only one table" % len(missing)))
+        common = [k for k in table if k in ref]
+        worst = max(common, key=lambda k: abs(table[k] - ref[k]))
+        rel = max(abs(table[k] - ref[k]) / max(ref[k], 1e-300) for k in common if ref[k] > 0)
+        print("numpy vs rigcast %s: max |diff| = %.3g mm over %d values (at %s.%s, %s, k = %d, "
+              "RMSE %.4g mm); max relative diff %.3g%s"
+              % (os.path.basename(compare), abs(table[worst] - ref[worst]), len(ref), worst[0],
+                 worst[2], worst[1], worst[3], ref[worst], rel,
+                 "" if not missing else "; %d keys in only one table" % len(missing)))
+        by_method = {}
+        for k in common:
+            by_method[k[1]] = max(by_method.get(k[1], 0.0), abs(table[k] - ref[k]))
+        print("numpy vs rigcast: max |diff| by method: " +
+              ", ".join("%s %.3g mm" % (m, by_method[m]) for m in sorted(by_method)))
     print("numpy_total_s=%.6f" % med[3])
     return 0
 

@@ -160,7 +160,9 @@ std::string svg_line_chart(const LineChart& c) {
         dots += "<circle cx=\"" + num(px) + "\" cy=\"" + num(py) + "\" r=\"2\" fill=\"" + col +
                 "\"/>\n";
     }
-    s += "<polyline fill=\"none\" stroke=\"" + std::string(col) +
+    // Past the palette, lines repeat its colours dashed, so every series stays distinct.
+    const std::string dash = k >= 8 ? "\" stroke-dasharray=\"6,3" : "";
+    s += "<polyline fill=\"none\" stroke=\"" + std::string(col) + dash +
          "\" stroke-width=\"1.5\" points=\"" + pts + "\"><title>" + xml_escape(ser.name) +
          "</title></polyline>\n" + dots;
   }

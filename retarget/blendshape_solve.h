@@ -14,7 +14,8 @@
 //   l2_eff = l2 * tau,   l1_eff = l1 * tau,   s_eff = s * tau,
 // i.e. it minimises tau * [ data / tau + l2 |w|^2 + l1 1'w + s |dw|^2 ]. All three settings are
 // dimensionless; scaling a character (D, y0 and y by one factor) leaves the weights unchanged.
-// (l1 = 0.01 stops a target whose delta alone would explain less than about 0.005 of itself.)
+// (For a target whose delta has norm^2 tau, l1 lowers its weight by l1 / 2 and so zeroes weights
+// below that.)
 //
 // s > 0 couples the frames: the clip is solved as one problem (no lag: the solution of the
 // time-reversed clip is the time-reversed solution). s = 0 solves frames independently.
@@ -49,33 +50,33 @@ struct BlendshapeSolverSettings {
 // What blendshape_precomputation factorises once per character and settings. Treat as opaque.
 struct BlendshapeSolver {
   BlendshapeSolverSettings settings;
-  int markers = 0;              // N
-  int targets = 0;              // K
-  std::vector<int> solved;      // Kf indices of the solved targets, ascending
-  Eigen::VectorXd fixed_value;  // K, the value of every target not solved
-  Eigen::VectorXd lo, hi;       // Kf bounds of the solved targets
-  Eigen::MatrixXd D;            // 3N x K, mm
-  Eigen::VectorXd y0;           // 3N, mm, character space
-  Eigen::VectorXd offset;       // 3N, y0 + D w_fixed: the residual is y_t - offset
+  int markers = 0;                        // N
+  int targets = 0;                        // K
+  std::vector<int> solved;                // Kf indices of the solved targets, ascending
+  Eigen::VectorXd fixed_value;            // K, the value of every target not solved
+  Eigen::VectorXd lo, hi;                 // Kf bounds of the solved targets
+  Eigen::MatrixXd D;                      // 3N x K, mm
+  Eigen::VectorXd y0;                     // 3N, mm, character space
+  Eigen::VectorXd offset;                 // 3N, y0 + D w_fixed: the residual is y_t - offset
   double tau = 0, l2 = 0, l1 = 0, s = 0;  // tau (mm^2) and the effective (scaled) settings
-  Eigen::VectorXd h;            // Kf, Df' offset + l1/2: the frame's g = Df' y_t - h
-  Eigen::VectorXd ph;           // Kf, P h
-  BoundedLsqOperator op[3];     // per-frame Hessians Df'Df + l2 + c s I for c = 0, 1, 2
+  Eigen::VectorXd h;                      // Kf, Df' offset + l1/2: the frame's g = Df' y_t - h
+  Eigen::VectorXd ph;                     // Kf, P h
+  BoundedLsqOperator op[3];               // per-frame Hessians Df'Df + l2 + c s I for c = 0, 1, 2
   // s > 0: H0 = V diag(lambda) V' decouples the smoothing into one tridiagonal system per mode.
-  Eigen::MatrixXd V;            // Kf x Kf, orthonormal eigenvectors of Df'Df + l2 I
-  Eigen::MatrixXd Vt;           // V'
-  Eigen::VectorXd lambda;       // Kf eigenvalues
-  Eigen::MatrixXd DVt;          // Kf x 3N, (Df V)'
-  Eigen::VectorXd vh;           // Kf, V' h
+  Eigen::MatrixXd V;       // Kf x Kf, orthonormal eigenvectors of Df'Df + l2 I
+  Eigen::MatrixXd Vt;      // V'
+  Eigen::VectorXd lambda;  // Kf eigenvalues
+  Eigen::MatrixXd DVt;     // Kf x 3N, (Df V)'
+  Eigen::VectorXd vh;      // Kf, V' h
 
   int solved_count() const { return static_cast<int>(solved.size()); }
 };
 
 struct BlendshapeSolveReport {
-  double fit_rmse_mm = 0;  // RMS distance |D w_t - (y_t - y0)| over the valid marker samples
-  double max_error_mm = 0; // the largest such distance
-  double jitter = 0;       // mean |w_{t+1} - 2 w_t + w_{t-1}| over targets and frames
-  int iterations = 0;      // s = 0: most active-set iterations of any frame; s > 0: over the clip
+  double fit_rmse_mm = 0;    // RMS distance |D w_t - (y_t - y0)| over the valid marker samples
+  double max_error_mm = 0;   // the largest such distance
+  double jitter = 0;         // mean |w_{t+1} - 2 w_t + w_{t-1}| over targets and frames
+  int iterations = 0;        // s = 0: most active-set iterations of any frame; s > 0: over the clip
   int inner_iterations = 0;  // s > 0: conjugate-gradient iterations in total
   bool converged = true;     // s > 0: reached `tolerance` within max_iterations
   int active_bounds = 0;     // solved weights that ended at a bound

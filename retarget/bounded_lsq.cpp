@@ -189,9 +189,10 @@ int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing
   for (int i = 0; i < k; ++i) any_warm |= state[i] != 0;
   {
     bool ok = true;
-    for (int i = 0; i < k && ok; ++i) ok = ws.wu(i) >= lo[i] - op.weight_tol && ws.wu(i) <= hi[i] + op.weight_tol;
+    for (int i = 0; i < k && ok; ++i)
+      ok = ws.wu(i) >= lo[i] - op.weight_tol && ws.wu(i) <= hi[i] + op.weight_tol;
     if (ok) {
-      std::fill(state, state + k, int8_t{0});
+      for (int i = 0; i < k; ++i) state[i] = 0;
       finish(ws.wu);
       return 0;
     }

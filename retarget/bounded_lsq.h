@@ -18,13 +18,13 @@
 namespace rigcast {
 
 struct BoundedLsqOperator {
-  Eigen::MatrixXd D;     // 3N x K design (mm), the rows a missing marker removes
-  Eigen::MatrixXd H;     // K x K, SPD (mm^2)
-  Eigen::MatrixXd P;     // K x K, H^-1
-  Eigen::MatrixXd Q;     // K x 3N, P D'
-  Eigen::MatrixXd R;     // 3N x 3N, D P D'
-  double grad_tol = 0;   // |multiplier| below this counts as 0 (1e-12 x the largest diagonal of H)
-  double weight_tol = 0; // a weight this far outside its bound counts as inside (1e-12 x range)
+  Eigen::MatrixXd D;      // 3N x K design (mm), the rows a missing marker removes
+  Eigen::MatrixXd H;      // K x K, SPD (mm^2)
+  Eigen::MatrixXd P;      // K x K, H^-1
+  Eigen::MatrixXd Q;      // K x 3N, P D'
+  Eigen::MatrixXd R;      // 3N x 3N, D P D'
+  double grad_tol = 0;    // |multiplier| below this counts as 0 (1e-12 x the largest diagonal of H)
+  double weight_tol = 0;  // a weight this far outside its bound counts as inside (1e-12 x range)
 
   // P must be H^-1 (the caller usually has it from an eigendecomposition).
   static BoundedLsqOperator make(const Eigen::MatrixXd& D, const Eigen::MatrixXd& H,
@@ -36,13 +36,13 @@ struct BoundedLsqOperator {
 struct BoundedLsqWorkspace {
   BoundedLsqWorkspace(int targets, int rows);
 
-  Eigen::VectorXi rows;                     // J: design rows of the missing markers
-  Eigen::MatrixXd S;                        // Cholesky factor of I - R[J, J]
-  Eigen::MatrixXd QJ;                       // Q[:, J]
-  Eigen::MatrixXd X;                        // S^-1 Q[A, J]'
-  Eigen::MatrixXd PA, PAA, HFF, UF;         // face-solve blocks
-  Eigen::VectorXd wu, wf, x, g, mu, rhs, t; // vectors of length K (or 3N for t)
-  Eigen::VectorXi act, fre;                 // working set / free set indices
+  Eigen::VectorXi rows;                      // J: design rows of the missing markers
+  Eigen::MatrixXd S;                         // Cholesky factor of I - R[J, J]
+  Eigen::MatrixXd QJ;                        // Q[:, J]
+  Eigen::MatrixXd X;                         // S^-1 Q[A, J]'
+  Eigen::MatrixXd PA, PAA, HFF, UF;          // face-solve blocks
+  Eigen::VectorXd wu, wf, x, g, mu, rhs, t;  // vectors of length K (or 3N for t)
+  Eigen::VectorXi act, fre;                  // working set / free set indices
   bool have_g = false;
 };
 

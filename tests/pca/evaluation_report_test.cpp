@@ -486,6 +486,24 @@ TEST(EvaluationReport, PngsViaRsvgConvertOnPath) {
   EXPECT_EQ(listing(out2.path()).size(), 6u);
 }
 
+// With the real rsvg-convert (librsvg2-bin) installed, the PNGs are real PNGs.
+TEST(EvaluationReport, RealRsvgConvertWritesPngs) {
+  if (::access("/usr/bin/rsvg-convert", X_OK) != 0) GTEST_SKIP() << "rsvg-convert not installed";
+  const PcaEvaluation ev = make_evaluation(2);
+  test::TempDir out;
+  EvaluationReportOptions opt = no_png_options();
+  opt.make_png = true;
+  std::vector<std::string> warnings;
+  {
+    ScopedPath path("/usr/bin:/bin");
+    ASSERT_TRUE(write_evaluation_report(ev, opt, out.path().string(), &warnings).ok());
+  }
+  EXPECT_TRUE(warnings.empty()) << warnings.front();
+  for (const char* f : {"fig3_rmse.png", "fig4_per_marker.png"})
+    EXPECT_EQ(slurp(out.path() / f).substr(0, 8), "\x89PNG\r\n\x1a\n") << f;
+  EXPECT_EQ(listing(out.path()).size(), 8u);
+}
+
 TEST(EvaluationReport, FailingPngConversionIsAWarning) {
   const PcaEvaluation ev = make_evaluation(2);
   test::TempDir tools, out;

@@ -125,7 +125,8 @@ TEST(Evaluation, RankPlusIsotropicNoiseFollowsTheAnalyticCurve) {
   // Rank-r signal in a subspace shared by all speakers, plus isotropic Gaussian noise sigma:
   // for k >= r the residual is the noise outside U_k, RMSE = sigma sqrt((d - k) / d).
   std::mt19937_64 rng(22);
-  const int markers = 10, d = 30, r = 4, frames = 20000;
+  // 120,000 frames per speaker: enough that finite-sample bias stays inside 2 % (below).
+  const int markers = 10, d = 30, r = 4, frames = 120000;
   const double sigma = 0.5;
   Eigen::HouseholderQR<Eigen::MatrixXd> qr(test::gaussian(rng, d, r));
   const Eigen::MatrixXd basis = qr.householderQ() * Eigen::MatrixXd::Identity(d, r);
@@ -160,18 +161,13 @@ TEST(Evaluation, RankPlusIsotropicNoiseFollowsTheAnalyticCurve) {
       continue;
     }
     // Self and all: U's trailing directions are the target's own smallest noise directions
-    // (all of them for self, a third for all), so the residual is biased low as k nears d:
-    // the smallest sample eigenvalue is about sigma^2 (1 - sqrt(d/n))^2 (Marchenko-Pastur),
-    // 3.9 % low in RMSE at k = d - 1 for n = 20000. Within 2 % while at least half of the
-    // noise dimensions remain; above that, low by less than 5 % and never high.
+    // (all of them for self, a third for all), so the residual is biased low as k nears d: the
+    // smallest sample eigenvalue is about sigma^2 (1 - sqrt(d/n))^2 (Marchenko-Pastur), 1.6 %
+    // low in RMSE at k = d - 1 for n = 120000, never high.
     (row.method == 1 ? worst_self : worst_all) =
         std::min(row.method == 1 ? worst_self : worst_all, rel);
-    if (2 * (d - row.k) >= d - r) {
-      EXPECT_LT(std::abs(rel), 0.02) << row.label << " k=" << row.k;
-    } else {
-      EXPECT_LT(rel, 0.005) << row.label << " k=" << row.k;
-      EXPECT_GT(rel, -0.05) << row.label << " k=" << row.k;
-    }
+    EXPECT_LT(std::abs(rel), 0.02) << row.label << " k=" << row.k;
+    EXPECT_LT(rel, 0.005) << row.label << " k=" << row.k;
   }
   std::cout << "relative deviation from sigma sqrt((d-k)/d), k = r..d-1: held-out max |.| "
             << worst_held << ", all min " << worst_all << ", self min " << worst_self << "\n";

@@ -1,0 +1,117 @@
+// Speed of the blendshape solve on a paper-sized rig: 33 markers, 52 targets (ARKit-sized),
+// a clip of smooth motion with about a quarter of the weights at a bound, 0.3 mm marker noise.
+// Reference in the same run: the plain unconstrained normal-equation solve (LLT of D'D once,
+// then per frame g = D'(y - y0) and one triangular solve pair), the floor for any bounded solver.
+// Single-threaded: nothing here is parallelised. Run: build/bench/bench_blendshape_solve [frames]
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#include "rigcast/retarget/blendshape_solve.h"
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Eigen::setNbThreads(1);
+  const int frames = argc > 1 ? std::atoi(argv[1]) : 20000;
+  const int markers = 33, targets = 52, reps = 5;
+  std::mt19937 rng(1);
+  std::normal_distribution<double> normal(0, 1);
+  std::uniform_real_distribution<double> uni(0, 1);
+  Eigen::MatrixXd d(3 * markers, targets);
+  for (Eigen::Index i = 0; i < d.size(); ++i) d.data()[i] = 3.0 * normal(rng);
+  Eigen::VectorXd y0(3 * markers);
+  for (Eigen::Index i = 0; i < y0.size(); ++i) y0(i) = 50.0 * normal(rng);
+  Eigen::MatrixXd w_true(targets, frames);
+  for (int k = 0; k < targets; ++k) {
+    const double f1 = 0.02 + 0.1 * uni(rng), f2 = 0.05 + 0.2 * uni(rng), p = 6.3 * uni(rng);
+    for (int t = 0; t < frames; ++t)
+      w_true(k, t) = std::clamp(
+          -0.25 + 1.5 * (0.5 + 0.35 * std::sin(f1 * t + p) + 0.15 * std::sin(f2 * t)), 0.0, 1.0);
+  }
+  Eigen::MatrixXd y = (d * w_true).colwise() + y0;
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.3 * normal(rng);
+  Eigen::MatrixXd y_missing = y;
+  int missing = 0;
+  for (int t = 0; t < frames; ++t)
+    for (int m = 0; m < markers; ++m)
+      if (uni(rng) < 0.05) y_missing.block(3 * m, t, 3, 1).setConstant(NAN), ++missing;
+
+  // Reference: unconstrained normal equations, one frame at a time.
+  Eigen::LLT<Eigen::MatrixXd> llt(d.transpose() * d);
+  const Eigen::MatrixXd dt = d.transpose();
+  Eigen::MatrixXd w_ref(targets, frames);
+  Eigen::VectorXd r(3 * markers), g(targets);
+  std::vector<double> t_ref;
+  for (int rep = 0; rep < reps; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int t = 0; t < frames; ++t) {
+      r = y.col(t) - y0;
+      g.noalias() = dt * r;
+      llt.matrixL().solveInPlace(g);
+      llt.matrixU().solveInPlace(g);
+      w_ref.col(t) = g;
+    }
+    t_ref.push_back(seconds_since(t0));
+  }
+  const double ref_fps = frames / median(t_ref);
+
+  std::printf("bench_blendshape_solve: %d frames, %d markers, %d targets, 1 thread\n", frames,
+              markers, targets);
+  std::printf("  reference (unconstrained normal equations, LLT): %9.0f frames/s\n", ref_fps);
+
+  struct Case {
+    const char* name;
+    double s;
+    const Eigen::MatrixXd* y;
+  };
+  const Case cases[] = {{"s = 0, no missing markers      ", 0.0, &y},
+                        {"s = 0, 5% missing markers      ", 0.0, &y_missing},
+                        {"s = 0.5, no missing markers    ", 0.5, &y},
+                        {"s = 0.5, 5% missing markers    ", 0.5, &y_missing},
+                        {"s = 5, 5% missing markers      ", 5.0, &y_missing}};
+  for (const Case& c : cases) {
+    rigcast::BlendshapeSolverSettings st;
+    st.smoothing = c.s;
+    auto bs = rigcast::blendshape_precomputation(d, y0, st);
+    if (!bs.ok()) {
+      std::fprintf(stderr, "%s\n", bs.status().message().c_str());
+      return 1;
+    }
+    Eigen::MatrixXd w;
+    std::vector<double> times;
+    for (int rep = 0; rep < reps; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!rigcast::blendshape_solve(*bs, *c.y, w, nullptr).ok()) return 1;
+      times.push_back(seconds_since(t0));
+    }
+    rigcast::BlendshapeSolveReport rep;
+    if (!rigcast::blendshape_solve(*bs, *c.y, w, &rep).ok()) return 1;
+    const double fps = frames / median(times);
+    std::printf(
+        "  rigcast %s %9.0f frames/s  (%.2fx the reference; goal >= 200000)\n"
+        "      %d%% weights at a bound, fit RMSE %.3f mm, jitter %.2e, iterations %d, CG %d%s\n",
+        c.name, fps, fps / ref_fps, static_cast<int>(100.0 * rep.active_bounds / w.size()),
+        rep.fit_rmse_mm, rep.jitter, rep.iterations, rep.inner_iterations,
+        rep.converged ? "" : " (NOT converged)");
+  }
+  std::printf("  (%d of %d marker samples missing in the masked clip)\n", missing,
+              markers * frames);
+  return 0;
+}

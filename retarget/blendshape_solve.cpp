@@ -1,0 +1,458 @@
+#include "rigcast/retarget/blendshape_solve.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <span>
+#include <string>
+
+namespace rigcast {
+namespace {
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+std::string str(Eigen::Index v) { return std::to_string(v); }
+
+// The clip's markers with every missing sample replaced by the solver's offset, so that its
+// residual (and hence its contribution to Df' r) is exactly zero; and the missing markers per
+// frame.
+struct Frames {
+  Eigen::MatrixXd y;         // 3N x T
+  std::vector<int> off;      // T + 1 offsets into `missing`
+  std::vector<int> missing;  // marker indices
+  std::span<const int> of(Eigen::Index t) const {
+    return {missing.data() + off[t], static_cast<size_t>(off[t + 1] - off[t])};
+  }
+};
+
+Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, Frames& fr) {
+  const int n = bs.markers;
+  if (targets.rows() != 3 * n)
+    return InvalidInput("targets: expected 3N rows = " + str(3 * n) + " (N = " + str(n) +
+                        " markers, as in D), found " + str(targets.rows()));
+  const Eigen::Index frames = targets.cols();
+  fr.y = targets;
+  fr.off.assign(frames + 1, 0);
+  fr.missing.clear();
+  for (Eigen::Index t = 0; t < frames; ++t) {
+    for (int m = 0; m < n; ++m) {
+      bool missing = false;
+      for (int c = 0; c < 3; ++c) {
+        const double v = targets(3 * m + c, t);
+        if (std::isinf(v))
+          return InvalidInput("targets: frame " + str(t) + ", marker " + str(m) + ": coordinate " +
+                              str(c) + " is infinite (expected finite mm, or NaN for missing)");
+        missing |= std::isnan(v);
+      }
+      if (missing) {
+        fr.missing.push_back(m);
+        for (int c = 0; c < 3; ++c) fr.y(3 * m + c, t) = bs.offset(3 * m + c);
+      }
+    }
+    fr.off[t + 1] = static_cast<int>(fr.missing.size());
+  }
+  return Status::Ok();
+}
+
+Status singular_frame(const BlendshapeSolver& bs, Eigen::Index t, size_t missing) {
+  return InvalidInput("targets: frame " + str(t) + ": with " + str(missing) + " of " +
+                      str(bs.markers) + " markers missing the " + str(bs.solved_count()) +
+                      " solved targets are not determined (expected fewer missing markers, or "
+                      "l2 > 0)");
+}
+
+// Independent frames (s = 0), or the warm start of the clip solve. W: Kf x T in/out.
+Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixXd& w,
+                    Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state, int& max_iters) {
+  const int kf = bs.solved_count();
+  const Eigen::Index frames = fr.y.cols();
+  w.noalias() = bs.op[0].Q * fr.y;  // = P Df' y: all frames in one product
+  w.colwise() -= bs.ph;
+  state.setZero(kf, frames);
+  BoundedLsqWorkspace ws(kf, 3 * bs.markers);
+  Eigen::Matrix<int8_t, Eigen::Dynamic, 1> warm =
+      Eigen::Matrix<int8_t, Eigen::Dynamic, 1>::Zero(kf);
+  max_iters = 0;
+  for (Eigen::Index t = 0; t < frames; ++t) {
+    const int it = bounded_lsq_frame(bs.op[0], fr.of(t), bs.lo.data(), bs.hi.data(), &w(0, t),
+                                     &w(0, t), warm.data(), ws);
+    if (it < 0) return singular_frame(bs, t, fr.of(t).size());
+    max_iters = std::max(max_iters, it);
+    state.col(t) = warm;  // and the next frame starts from this active set
+  }
+  return Status::Ok();
+}
+
+// The coupled clip (s > 0). In the eigenbasis of H0 = Df'Df + l2 I = V diag(lambda) V' the
+// smoothing term is the same for every mode, so without bounds and masks the clip Hessian is one
+// tridiagonal matrix per mode (diagonal lambda_k + s c_t, off-diagonal -s; c_t = 2 inside, 1 at
+// the ends). Those are solved exactly (Thomas) and precondition a projected conjugate-gradient
+// solve in z = V'w coordinates that adds the masks (low rank per frame) and keeps the active
+// bounds (w_i = V_i. z, orthonormal rows) fixed. An outer primal-dual active-set loop moves
+// bounds in and out over the whole clip until nothing changes.
+class ClipSolver {
+ public:
+  ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), fr_(fr) {
+    kf_ = bs.solved_count();
+    t_ = fr.y.cols();
+    s_ = bs.s;
+    gt_.noalias() = bs.DVt * fr.y;
+    gt_.colwise() -= bs.vh;
+    inv_m_.resize(kf_, t_);
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      Eigen::VectorXd d = bs.lambda.array() + s_ * coupling(t);
+      if (t > 0) d.array() -= s_ * s_ * inv_m_.col(t - 1).array();
+      inv_m_.col(t) = d.cwiseInverse();
+    }
+    for (Eigen::MatrixXd* m : {&z_, &r_, &y_, &p_, &q_}) m->resize(kf_, t_);
+  }
+
+  // w: Kf x T warm start (feasible), state: its active set. Returns outer iterations.
+  int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
+            BlendshapeSolveReport& rep) {
+    const double thr = bs_.settings.tolerance * bs_.tau * std::sqrt(double(kf_) * double(t_));
+    const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
+    const double w_tol = 1e-9;
+    int outer = 0;
+    for (; outer < bs_.settings.max_iterations; ++outer) {
+      build_active(w, state);
+      z_.noalias() = bs_.Vt * w;
+      rep.inner_iterations += pcg(thr);
+      w.noalias() = bs_.V * z_;
+      apply_h(z_, r_);
+      r_ -= gt_;  // gradient in z
+      int changes = 0;
+      for (Eigen::Index t = 0; t < t_; ++t) {
+        for (int i = 0; i < kf_; ++i) {
+          int8_t& st = state(i, t);
+          if (st) {
+            const double mu = bs_.Vt.col(i).dot(r_.col(t));
+            if (st < 0 ? mu < -grad_tol : mu > grad_tol) st = 0, ++changes;
+          } else if (w(i, t) < bs_.lo(i) - w_tol) {
+            st = -1, ++changes;
+          } else if (w(i, t) > bs_.hi(i) + w_tol) {
+            st = 1, ++changes;
+          }
+        }
+      }
+      if (!changes) break;
+    }
+    for (Eigen::Index t = 0; t < t_; ++t)
+      for (int i = 0; i < kf_; ++i)
+        w(i, t) = state(i, t) < 0   ? bs_.lo(i)
+                  : state(i, t) > 0 ? bs_.hi(i)
+                                    : std::clamp(w(i, t), bs_.lo(i), bs_.hi(i));
+    rep.converged = outer < bs_.settings.max_iterations;
+    return outer + 1;
+  }
+
+ private:
+  double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
+
+  void build_active(Eigen::MatrixXd& w,
+                    const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
+    act_off_.assign(t_ + 1, 0);
+    act_.clear();
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      for (int i = 0; i < kf_; ++i)
+        if (state(i, t)) {
+          act_.push_back(i);
+          w(i, t) = state(i, t) < 0 ? bs_.lo(i) : bs_.hi(i);  // on the face exactly
+        }
+      act_off_[t + 1] = static_cast<int>(act_.size());
+    }
+  }
+
+  // Removes the components along the active rows of V (orthonormal) from every column.
+  void project(Eigen::MatrixXd& x) const {
+    for (Eigen::Index t = 0; t < t_; ++t)
+      for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
+        const auto v = bs_.Vt.col(act_[j]);
+        x.col(t) -= v.dot(x.col(t)) * v;
+      }
+  }
+
+  // out = Htilde x: diag(lambda + s c_t) x_t - s (x_{t-1} + x_{t+1}) - (D_J V)'(D_J V) x_t.
+  void apply_h(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      out.col(t) = (bs_.lambda.array() + s_ * coupling(t)) * x.col(t).array();
+      if (t > 0) out.col(t) -= s_ * x.col(t - 1);
+      if (t + 1 < t_) out.col(t) -= s_ * x.col(t + 1);
+      for (int m : fr_.of(t))
+        for (int c = 0; c < 3; ++c) {
+          const auto u = bs_.DVt.col(3 * m + c);
+          out.col(t) -= u.dot(x.col(t)) * u;
+        }
+    }
+  }
+
+  // out = (the unmasked, unbounded clip Hessian)^-1 x, one tridiagonal solve per mode.
+  void precondition(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
+    out.col(0) = x.col(0);
+    for (Eigen::Index t = 1; t < t_; ++t)
+      out.col(t) = x.col(t) + s_ * inv_m_.col(t - 1).cwiseProduct(out.col(t - 1));
+    out.col(t_ - 1) = inv_m_.col(t_ - 1).cwiseProduct(out.col(t_ - 1));
+    for (Eigen::Index t = t_ - 2; t >= 0; --t)
+      out.col(t) = inv_m_.col(t).cwiseProduct(out.col(t) + s_ * out.col(t + 1));
+  }
+
+  // Projected preconditioned CG on z_ (which satisfies the active constraints on entry).
+  int pcg(double thr) {
+    apply_h(z_, q_);
+    r_ = gt_ - q_;
+    project(r_);
+    if (r_.norm() <= thr) return 0;
+    precondition(r_, y_);
+    project(y_);
+    p_ = y_;
+    double rho = r_.cwiseProduct(y_).sum();
+    const int max_it = 20 * kf_ + 200;
+    int it = 0;
+    while (it < max_it) {
+      ++it;
+      apply_h(p_, q_);
+      project(q_);
+      const double pq = p_.cwiseProduct(q_).sum();
+      if (!(pq > 0)) break;
+      const double alpha = rho / pq;
+      z_ += alpha * p_;
+      r_ -= alpha * q_;
+      if (r_.norm() <= thr) break;
+      precondition(r_, y_);
+      project(y_);
+      const double rho_new = r_.cwiseProduct(y_).sum();
+      p_ = y_ + (rho_new / rho) * p_;
+      rho = rho_new;
+    }
+    return it;
+  }
+
+  const BlendshapeSolver& bs_;
+  const Frames& fr_;
+  int kf_ = 0;
+  Eigen::Index t_ = 0;
+  double s_ = 0;
+  Eigen::MatrixXd gt_, inv_m_, z_, r_, y_, p_, q_;
+  std::vector<int> act_off_, act_;
+};
+
+// Projected block Gauss-Seidel over frames (exact per-frame minimisation): monotone and globally
+// convergent, but slow for weakly determined modes. Only used should the clip active-set loop
+// fail to settle.
+void gauss_seidel(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixXd& w,
+                  Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
+                  BlendshapeSolveReport& rep) {
+  const int kf = bs.solved_count();
+  const Eigen::Index frames = fr.y.cols();
+  Eigen::MatrixXd g = bs.op[0].D.transpose() * fr.y;
+  g.colwise() -= bs.h;
+  BoundedLsqWorkspace ws(kf, 3 * bs.markers);
+  Eigen::VectorXd rhs(kf), w0(kf), wn(kf);
+  for (int sweep = 0; sweep < 2000; ++sweep) {
+    double change = 0;
+    for (int dir = 0; dir < 2; ++dir)
+      for (Eigen::Index k = 0; k < frames; ++k) {
+        const Eigen::Index t = dir ? frames - 1 - k : k;
+        const int c = frames == 1 ? 0 : (t == 0 || t == frames - 1) ? 1 : 2;
+        rhs = g.col(t);
+        if (t > 0) rhs += bs.s * w.col(t - 1);
+        if (t + 1 < frames) rhs += bs.s * w.col(t + 1);
+        w0.noalias() = bs.op[c].P * rhs;
+        bounded_lsq_frame(bs.op[c], fr.of(t), bs.lo.data(), bs.hi.data(), w0.data(), wn.data(),
+                          &state(0, t), ws);
+        change = std::max(change, (wn - w.col(t)).cwiseAbs().maxCoeff());
+        w.col(t) = wn;
+      }
+    ++rep.inner_iterations;
+    if (change < 1e-12) {
+      rep.converged = true;
+      return;
+    }
+  }
+}
+
+}  // namespace
+
+Expected<BlendshapeSolver> blendshape_precomputation(const Eigen::MatrixXd& D,
+                                                     const Eigen::VectorXd& y0,
+                                                     const BlendshapeSolverSettings& settings) {
+  if (D.rows() == 0 || D.rows() % 3)
+    return InvalidInput("D: expected 3N rows (x, y, z per correspondence point), found " +
+                        str(D.rows()));
+  if (D.cols() == 0) return InvalidInput("D: expected K >= 1 target columns, found 0");
+  const int n = static_cast<int>(D.rows() / 3), k = static_cast<int>(D.cols());
+  if (y0.size() != D.rows())
+    return InvalidInput("y0: expected 3N = " + str(D.rows()) + " rows as in D, found " +
+                        str(y0.size()));
+  for (Eigen::Index j = 0; j < D.cols(); ++j)
+    for (Eigen::Index i = 0; i < D.rows(); ++i)
+      if (!std::isfinite(D(i, j)))
+        return InvalidInput("D: entry (" + str(i) + ", " + str(j) + ") is not finite");
+  if (!y0.allFinite()) return InvalidInput("y0: expected finite coordinates (mm)");
+  const BlendshapeSolverSettings& st = settings;
+  for (auto [name, v] : {std::pair{"l2", st.l2}, {"l1", st.l1}, {"smoothing", st.smoothing}})
+    if (!std::isfinite(v) || v < 0)
+      return InvalidInput(std::string(name) + ": expected a finite value >= 0, found " + num(v));
+  if (!std::isfinite(st.tolerance) || st.tolerance <= 0)
+    return InvalidInput("tolerance: expected a finite value > 0, found " + num(st.tolerance));
+  if (st.max_iterations < 1)
+    return InvalidInput("max_iterations: expected >= 1, found " + str(st.max_iterations));
+  for (auto [name, vec] : {std::pair{"lower_bounds", &st.lower_bounds},
+                           {"upper_bounds", &st.upper_bounds},
+                           {"fixed", &st.fixed}})
+    if (vec->size() != 0 && vec->size() != k)
+      return InvalidInput(std::string(name) + ": expected K = " + str(k) +
+                          " entries or none, found " + str(vec->size()));
+
+  BlendshapeSolver bs;
+  bs.settings = settings;
+  bs.markers = n;
+  bs.targets = k;
+  bs.D = D;
+  bs.y0 = y0;
+  Eigen::VectorXd lo(k), hi(k);
+  for (int j = 0; j < k; ++j) {
+    lo(j) = st.lower_bounds.size() ? st.lower_bounds(j) : st.lower;
+    hi(j) = st.upper_bounds.size() ? st.upper_bounds(j) : st.upper;
+    if (std::isnan(lo(j)) || std::isnan(hi(j)) || lo(j) > hi(j) || lo(j) == INFINITY ||
+        hi(j) == -INFINITY)
+      return InvalidInput("bounds: target " + str(j) + ": expected lower <= upper, found [" +
+                          num(lo(j)) + ", " + num(hi(j)) + "]");
+  }
+  std::vector<char> wanted(k, st.targets.empty() ? 1 : 0);
+  for (int j : st.targets) {
+    if (j < 0 || j >= k)
+      return InvalidInput("targets: expected indices in [0, " + str(k) + "), found " + str(j));
+    if (wanted[j]) return InvalidInput("targets: index " + str(j) + " is listed twice");
+    wanted[j] = 1;
+  }
+  bs.fixed_value = Eigen::VectorXd::Zero(k);
+  for (int j = 0; j < k; ++j) {
+    const double f = st.fixed.size() ? st.fixed(j) : NAN;
+    if (std::isinf(f))
+      return InvalidInput("fixed: target " + str(j) + ": expected a finite value or NaN, found " +
+                          num(f));
+    if (std::isfinite(f))
+      bs.fixed_value(j) = f;
+    else if (wanted[j] && lo(j) == hi(j))
+      bs.fixed_value(j) = lo(j);
+    else if (wanted[j])
+      bs.solved.push_back(j);
+  }
+  const int kf = bs.solved_count();
+  bs.tau = D.squaredNorm() / k;
+  if (!(bs.tau > 0)) return InvalidInput("D: every delta is zero (expected target motion)");
+  bs.l2 = st.l2 * bs.tau;
+  bs.l1 = st.l1 * bs.tau;
+  bs.s = st.smoothing * bs.tau;
+  bs.lo.resize(kf);
+  bs.hi.resize(kf);
+  Eigen::MatrixXd df(3 * n, kf);
+  double range = 1.0;
+  for (int j = 0; j < kf; ++j) {
+    df.col(j) = D.col(bs.solved[j]);
+    bs.lo(j) = lo(bs.solved[j]);
+    bs.hi(j) = hi(bs.solved[j]);
+    if (std::isfinite(bs.hi(j) - bs.lo(j))) range = std::max(range, bs.hi(j) - bs.lo(j));
+  }
+  bs.offset = y0 + D * bs.fixed_value;
+  if (kf == 0) return bs;
+
+  bs.h = df.transpose() * bs.offset;
+  bs.h.array() += 0.5 * bs.l1;
+  Eigen::MatrixXd h0 = df.transpose() * df;
+  h0.diagonal().array() += bs.l2;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h0);
+  if (eig.info() != Eigen::Success) return Internal("D: eigendecomposition of D'D failed");
+  bs.lambda = eig.eigenvalues();
+  bs.V = eig.eigenvectors();
+  const double lmax = bs.lambda.maxCoeff(), lmin = bs.lambda.minCoeff();
+  if (!(lmin > 1e-12 * lmax))
+    return InvalidInput("D: the deltas of the " + str(kf) +
+                        " solved targets are linearly dependent (smallest eigenvalue of D'D + l2 "
+                        "is " +
+                        num(lmin / lmax) +
+                        " of the largest; expected > 1e-12): set l2 > 0 or drop targets");
+  bs.Vt = bs.V.transpose();
+  for (int c = 0; c < (bs.s > 0 ? 3 : 1); ++c) {
+    const Eigen::VectorXd inv = (bs.lambda.array() + c * bs.s).inverse();
+    Eigen::MatrixXd p = bs.V * inv.asDiagonal() * bs.Vt;
+    p = 0.5 * (p + p.transpose()).eval();
+    Eigen::MatrixXd hc = h0;
+    hc.diagonal().array() += c * bs.s;
+    bs.op[c] = BoundedLsqOperator::make(df, hc, p, range);
+  }
+  bs.ph = bs.op[0].P * bs.h;
+  bs.DVt = (df * bs.V).transpose();
+  bs.vh = bs.Vt * bs.h;
+  return bs;
+}
+
+Status blendshape_solve(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets,
+                        Eigen::MatrixXd& weights, BlendshapeSolveReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  BlendshapeSolveReport rep;
+  Frames fr;
+  RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets, fr));
+  const Eigen::Index frames = targets.cols();
+  const int kf = bs.solved_count();
+  weights.resize(bs.targets, frames);
+  if (kf && frames) {
+    Eigen::MatrixXd w;
+    Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
+    RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, rep.iterations));
+    if (bs.s > 0 && frames > 1) {
+      ClipSolver clip(bs, fr);
+      rep.iterations = clip.solve(w, state, rep);
+      if (!rep.converged) gauss_seidel(bs, fr, w, state, rep);
+    }
+    weights.colwise() = bs.fixed_value;
+    for (int j = 0; j < kf; ++j) weights.row(bs.solved[j]) = w.row(j);
+  } else {
+    weights.colwise() = bs.fixed_value;
+  }
+  rep.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!report) return Status::Ok();
+
+  // Diagnostics (outside the timed solve).
+  rep.missing_markers = static_cast<int>(fr.missing.size());
+  const Eigen::MatrixXd fit = bs.D * weights;
+  double sum = 0;
+  int64_t count = 0;
+  for (Eigen::Index t = 0; t < frames; ++t) {
+    auto miss = fr.of(t);
+    for (int m = 0, next = 0; m < bs.markers; ++m) {
+      if (next < static_cast<int>(miss.size()) && miss[next] == m) {
+        ++next;
+        continue;
+      }
+      const double e =
+          (fit.block<3, 1>(3 * m, t) - (targets.block<3, 1>(3 * m, t) - bs.y0.segment<3>(3 * m)))
+              .norm();
+      sum += e * e;
+      ++count;
+      rep.max_error_mm = std::max(rep.max_error_mm, e);
+    }
+  }
+  rep.fit_rmse_mm = count ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
+  if (frames >= 3)
+    rep.jitter = (weights.rightCols(frames - 2) - 2 * weights.middleCols(1, frames - 2) +
+                  weights.leftCols(frames - 2))
+                     .cwiseAbs()
+                     .mean();
+  for (Eigen::Index t = 0; t < frames; ++t)
+    for (int j = 0; j < kf; ++j) {
+      const double v = weights(bs.solved[j], t);
+      rep.active_bounds += v == bs.lo(j) || v == bs.hi(j);
+    }
+  *report = rep;
+  return Status::Ok();
+}
+
+}  // namespace rigcast
