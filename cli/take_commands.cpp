@@ -1,9 +1,12 @@
 // rigcast info / convert for marker takes.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "rigcast/cli/command.h"
+#include "rigcast/io/character_io.h"
 #include "rigcast/io/take_convert.h"
 #include "rigcast/io/take_io.h"
 #include "rigcast/io/take_summary.h"
@@ -26,7 +29,32 @@ void add_read_options(CLI::App* cmd, TakeReadOptions* read) {
       ->check(CLI::PositiveNumber);
 }
 
+bool is_character_path(const std::string& path) {
+  if (std::filesystem::is_directory(path)) return true;
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".glb" || ext == ".gltf" || ext == ".fbx" || ext == ".dae" || ext == ".obj";
+}
+
+int run_character_info(const InfoOptions& o) {
+  auto c = load_character(o.file);
+  if (!c.ok()) return report(c.status());
+  const nlohmann::json j = character_summary_json(*c);
+  if (o.json) {
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("%s: %s character, %zu nodes, %zu skins, %zu animations\n", o.file.c_str(),
+              c->format.c_str(), c->nodes.size(), c->skins.size(), c->animations.size());
+  for (const auto& m : c->meshes)
+    std::printf("  mesh '%s': %lld vertices, %lld triangles, %zu morph targets\n", m.name.c_str(),
+                static_cast<long long>(m.neutral.cols()), static_cast<long long>(m.triangles.cols()),
+                m.targets.size());
+  return 0;
+}
+
 int run_info(const InfoOptions& o) {
+  if (is_character_path(o.file)) return run_character_info(o);
   std::vector<std::string> warnings;
   auto take = read_take(o.file, o.read, &warnings);
   if (!take.ok()) return report(take.status());
@@ -50,7 +78,8 @@ int run_convert(const TakeConvertOptions& o) {
 
 void add_take_commands(CLI::App& app, Action* action) {
   auto info = std::make_shared<InfoOptions>();
-  CLI::App* cmd = app.add_subcommand("info", "Describe a marker take (C3D, TRC, CSV)");
+  CLI::App* cmd = app.add_subcommand(
+      "info", "Describe a marker take (C3D, TRC, CSV) or a character (glTF, FBX, OBJ folder)");
   cmd->add_option("file", info->file, "Input file")->required();
   cmd->add_flag("--json", info->json, "Print one JSON object");
   add_read_options(cmd, &info->read);

@@ -20,7 +20,8 @@ int Character::find_mesh(const std::string& name) const {
 namespace {
 
 std::string node_label(const Character& c, size_t i) {
-  return "node " + std::to_string(i) + (c.nodes[i].name.empty() ? "" : " '" + c.nodes[i].name + "'");
+  return "node " + std::to_string(i) +
+         (c.nodes[i].name.empty() ? "" : " '" + c.nodes[i].name + "'");
 }
 
 }  // namespace
@@ -131,8 +132,8 @@ Status Character::Validate() const {
 Eigen::Affine3d node_world_transform(const Character& c, int n) {
   Eigen::Affine3d world = Eigen::Affine3d::Identity();
   int steps = 0;
-  for (int i = n; i >= 0 && i < static_cast<int>(c.nodes.size()) &&
-                  steps <= static_cast<int>(c.nodes.size());
+  for (int i = n;
+       i >= 0 && i < static_cast<int>(c.nodes.size()) && steps <= static_cast<int>(c.nodes.size());
        i = c.nodes[i].parent, ++steps) {
     const CharacterNode& node = c.nodes[i];
     Eigen::Affine3d local = Eigen::Affine3d::Identity();

@@ -231,10 +231,9 @@ class Converter {
         for (unsigned k = 0; k < bone->mNumWeights; ++k) {
           const aiVertexWeight& vw = bone->mWeights[k];
           if (vw.mVertexId >= m->mNumVertices)
-            return InvalidInput(path_ + ": mesh '" + mesh.name + "': bone '" +
-                                bone->mName.C_Str() + "': expected vertex ids < " +
-                                std::to_string(m->mNumVertices) + ", found " +
-                                std::to_string(vw.mVertexId));
+            return InvalidInput(path_ + ": mesh '" + mesh.name + "': bone '" + bone->mName.C_Str() +
+                                "': expected vertex ids < " + std::to_string(m->mNumVertices) +
+                                ", found " + std::to_string(vw.mVertexId));
           if (vw.mWeight > 0) infl[vw.mVertexId].push_back({j, vw.mWeight});
         }
       }
@@ -275,9 +274,8 @@ class Converter {
         for (int k = 0; k < 3; ++k) {
           if (face.mIndices[k] >= m->mNumVertices)
             return InvalidInput(path_ + ": mesh '" + mesh.name + "': face " + std::to_string(f) +
-                                ": expected vertex indices < " +
-                                std::to_string(m->mNumVertices) + ", found " +
-                                std::to_string(face.mIndices[k]));
+                                ": expected vertex indices < " + std::to_string(m->mNumVertices) +
+                                ", found " + std::to_string(face.mIndices[k]));
           tris.push_back(offset + w.remap[face.mIndices[k]]);
         }
       }

@@ -77,10 +77,9 @@ Expected<Container> parse_container(std::span<const uint8_t> bytes, const std::s
     const uint32_t type = le32(bytes.data() + off + 4);
     if (type == kChunkBin) {
       if (bin_len > length - off - 8)
-        return InvalidInput(name + ": offset " + std::to_string(off) +
-                            ": expected a BIN chunk of at most " +
-                            std::to_string(length - off - 8) + " bytes, found " +
-                            std::to_string(bin_len));
+        return InvalidInput(
+            name + ": offset " + std::to_string(off) + ": expected a BIN chunk of at most " +
+            std::to_string(length - off - 8) + " bytes, found " + std::to_string(bin_len));
       c.bin = bytes.subspan(off + 8, bin_len);
       c.has_bin = true;
     }
@@ -114,8 +113,7 @@ std::string json_found(const json& o, const char* key) {
 // ---- base64 ------------------------------------------------------------------------------------
 
 std::string base64_encode(std::span<const uint8_t> in) {
-  static const char* kAlphabet =
-      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
   out.reserve((in.size() + 2) / 3 * 4);
   size_t i = 0;
@@ -144,13 +142,20 @@ bool base64_decode(std::string_view in, std::vector<uint8_t>* out) {
   int bits = 0;
   for (char ch : in) {
     int v;
-    if (ch >= 'A' && ch <= 'Z') v = ch - 'A';
-    else if (ch >= 'a' && ch <= 'z') v = ch - 'a' + 26;
-    else if (ch >= '0' && ch <= '9') v = ch - '0' + 52;
-    else if (ch == '+' || ch == '-') v = 62;
-    else if (ch == '/' || ch == '_') v = 63;
-    else if (ch == '=') break;
-    else return false;
+    if (ch >= 'A' && ch <= 'Z')
+      v = ch - 'A';
+    else if (ch >= 'a' && ch <= 'z')
+      v = ch - 'a' + 26;
+    else if (ch >= '0' && ch <= '9')
+      v = ch - '0' + 52;
+    else if (ch == '+' || ch == '-')
+      v = 62;
+    else if (ch == '/' || ch == '_')
+      v = 63;
+    else if (ch == '=')
+      break;
+    else
+      return false;
     acc = (acc << 6) | static_cast<uint32_t>(v);
     bits += 6;
     if (bits >= 8) {
@@ -192,14 +197,16 @@ Status source_buffer_bytes(const json& buffers, uint64_t index, const DecodeCont
     *out = ctx.container.bin.first(byte_length);
     return Status::Ok();
   }
-  if (!uri->is_string()) return InvalidInput(where + ": uri: expected a string, found " + uri->dump());
+  if (!uri->is_string())
+    return InvalidInput(where + ": uri: expected a string, found " + uri->dump());
   auto cached = cache->find(index);
   if (cached == cache->end()) {
     const std::string& s = uri->get_ref<const std::string&>();
     std::vector<uint8_t> data;
     if (s.rfind("data:", 0) == 0) {
       const size_t comma = s.find(";base64,");
-      if (comma == std::string::npos || !base64_decode(std::string_view(s).substr(comma + 8), &data))
+      if (comma == std::string::npos ||
+          !base64_decode(std::string_view(s).substr(comma + 8), &data))
         return InvalidInput(where + ": uri: expected a base64 data URI, found a malformed one");
     } else {
       if (!ctx.allow_files)
@@ -243,8 +250,10 @@ void erase_from_list(json& doc, const char* list, const char* value) {
   json kept = json::array();
   for (const json& v : *it)
     if (!(v.is_string() && v.get_ref<const std::string&>() == value)) kept.push_back(v);
-  if (kept.empty()) doc.erase(list);
-  else *it = std::move(kept);
+  if (kept.empty())
+    doc.erase(list);
+  else
+    *it = std::move(kept);
 }
 
 bool uses_meshopt(const json& doc) {
@@ -281,9 +290,8 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
     decoded_total += len;
     if (decoded_total > max_decoded)
       return InvalidInput(ctx.name + ": buffers[" + std::to_string(i) +
-                          "]: expected fallback buffers of at most " +
-                          std::to_string(max_decoded) + " bytes in all, found " +
-                          std::to_string(decoded_total));
+                          "]: expected fallback buffers of at most " + std::to_string(max_decoded) +
+                          " bytes in all, found " + std::to_string(decoded_total));
     decoded[i].assign(len, 0);
   }
   for (size_t i = 0; i < views.size(); ++i) {
@@ -325,13 +333,17 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
     if (!get_count(e, "count", &count) || count == 0)
       return InvalidInput(where + ": count: expected > 0, found " + json_found(e, "count"));
     auto mode_it = e.find("mode");
-    const std::string mode = mode_it != e.end() && mode_it->is_string() ? mode_it->get<std::string>() : "";
+    const std::string mode =
+        mode_it != e.end() && mode_it->is_string() ? mode_it->get<std::string>() : "";
     std::string filter = "NONE";
-    if (auto f = e.find("filter"); f != e.end()) filter = f->is_string() ? f->get<std::string>() : "?";
+    if (auto f = e.find("filter"); f != e.end())
+      filter = f->is_string() ? f->get<std::string>() : "?";
     if (mode == "ATTRIBUTES") {
       if (stride == 0 || stride > 256 || stride % 4 != 0)
-        return InvalidInput(where + ": byteStride: expected a multiple of 4 in [4, 256] for "
-                                    "ATTRIBUTES, found " + std::to_string(stride));
+        return InvalidInput(where +
+                            ": byteStride: expected a multiple of 4 in [4, 256] for "
+                            "ATTRIBUTES, found " +
+                            std::to_string(stride));
     } else if (mode == "TRIANGLES" || mode == "INDICES") {
       if (stride != 2 && stride != 4)
         return InvalidInput(where + ": byteStride: expected 2 or 4 for " + mode + ", found " +
@@ -353,8 +365,10 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
                           std::to_string(stride));
     if (filter != "NONE" && filter != "OCTAHEDRAL" && filter != "QUATERNION" &&
         filter != "EXPONENTIAL")
-      return InvalidInput(where + ": filter: expected NONE, OCTAHEDRAL, QUATERNION or "
-                                  "EXPONENTIAL, found " + json_found(e, "filter"));
+      return InvalidInput(where +
+                          ": filter: expected NONE, OCTAHEDRAL, QUATERNION or "
+                          "EXPONENTIAL, found " +
+                          json_found(e, "filter"));
     std::vector<uint8_t>& dst = target->second;
     if (count > parent_length / stride)
       return InvalidInput(where + ": expected count * byteStride <= the view's byteLength " +
@@ -392,8 +406,10 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
                           std::to_string(rc) + ")");
     std::memcpy(dst.data() + parent_offset, tmp.data(), n);
     erase_extension(bv, kMeshopt);
-    if (mode == "ATTRIBUTES") bv["byteStride"] = stride;
-    else bv.erase("byteStride");
+    if (mode == "ATTRIBUTES")
+      bv["byteStride"] = stride;
+    else
+      bv.erase("byteStride");
   }
   for (auto& [index, bytes] : decoded) {
     json& b = buffers[index];
@@ -463,36 +479,54 @@ std::string one_line(std::string s) {
 int component_size(int type) {
   switch (type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 int component_count(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
 const char* type_name(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return "SCALAR";
-    case TINYGLTF_TYPE_VEC2: return "VEC2";
-    case TINYGLTF_TYPE_VEC3: return "VEC3";
-    case TINYGLTF_TYPE_VEC4: return "VEC4";
-    case TINYGLTF_TYPE_MAT2: return "MAT2";
-    case TINYGLTF_TYPE_MAT3: return "MAT3";
-    case TINYGLTF_TYPE_MAT4: return "MAT4";
-    default: return "unknown";
+    case TINYGLTF_TYPE_SCALAR:
+      return "SCALAR";
+    case TINYGLTF_TYPE_VEC2:
+      return "VEC2";
+    case TINYGLTF_TYPE_VEC3:
+      return "VEC3";
+    case TINYGLTF_TYPE_VEC4:
+      return "VEC4";
+    case TINYGLTF_TYPE_MAT2:
+      return "MAT2";
+    case TINYGLTF_TYPE_MAT3:
+      return "MAT3";
+    case TINYGLTF_TYPE_MAT4:
+      return "MAT4";
+    default:
+      return "unknown";
   }
 }
 
@@ -502,7 +536,8 @@ double read_component(const uint8_t* p, int type, bool normalized) {
       const double v = static_cast<int8_t>(*p);
       return normalized ? std::max(v / 127.0, -1.0) : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? *p / 255.0 : *p;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? *p / 255.0 : *p;
     case TINYGLTF_COMPONENT_TYPE_SHORT: {
       int16_t s;
       std::memcpy(&s, p, 2);
@@ -539,8 +574,7 @@ class GltfReader {
     const std::string where = name_ + ": " + what + ": accessor " + std::to_string(index);
     if (index < 0 || index >= static_cast<int>(m_.accessors.size()))
       return InvalidInput(name_ + ": " + what + ": expected an accessor index < " +
-                          std::to_string(m_.accessors.size()) + ", found " +
-                          std::to_string(index));
+                          std::to_string(m_.accessors.size()) + ", found " + std::to_string(index));
     const tinygltf::Accessor& a = m_.accessors[index];
     if (a.type != type)
       return InvalidInput(where + ": expected type " + type_name(type) + ", found " +
@@ -551,8 +585,10 @@ class GltfReader {
                           std::to_string(a.componentType));
     if (a.normalized && (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT ||
                          a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
-      return InvalidInput(where + ": expected normalized only for 8/16-bit integers, found it "
-                                  "on componentType " + std::to_string(a.componentType));
+      return InvalidInput(where +
+                          ": expected normalized only for 8/16-bit integers, found it "
+                          "on componentType " +
+                          std::to_string(a.componentType));
     if (expected_count >= 0 && a.count != static_cast<uint64_t>(expected_count))
       return InvalidInput(where + ": expected count " + std::to_string(expected_count) +
                           ", found " + std::to_string(a.count));
@@ -561,9 +597,9 @@ class GltfReader {
     const uint64_t elem = csize * ncomp;
     const uint64_t count = a.count;
     if (a.bufferView < 0 && count > total_bytes_ + 4096)
-      return InvalidInput(where + ": expected a count the file's " +
-                          std::to_string(total_bytes_) + " buffer bytes justify, found " +
-                          std::to_string(count) + " without a bufferView");
+      return InvalidInput(where + ": expected a count the file's " + std::to_string(total_bytes_) +
+                          " buffer bytes justify, found " + std::to_string(count) +
+                          " without a bufferView");
     if (a.bufferView >= 0) {
       std::span<const uint8_t> view;
       uint64_t stride = 0;
@@ -572,13 +608,14 @@ class GltfReader {
       if (stride < elem)
         return InvalidInput(where + ": expected byteStride >= " + std::to_string(elem) +
                             ", found " + std::to_string(stride));
-      if (count > 0 && (a.byteOffset > view.size() || count - 1 > (view.size() - a.byteOffset) / stride ||
-                        (count - 1) * stride + elem > view.size() - a.byteOffset))
+      if (count > 0 &&
+          (a.byteOffset > view.size() || count - 1 > (view.size() - a.byteOffset) / stride ||
+           (count - 1) * stride + elem > view.size() - a.byteOffset))
         return InvalidInput(where + ": expected " + std::to_string(count) + " elements of " +
                             std::to_string(elem) + " bytes, stride " + std::to_string(stride) +
-                            " from offset " + std::to_string(a.byteOffset) +
-                            " inside bufferView " + std::to_string(a.bufferView) + " of " +
-                            std::to_string(view.size()) + " bytes, found them past its end");
+                            " from offset " + std::to_string(a.byteOffset) + " inside bufferView " +
+                            std::to_string(a.bufferView) + " of " + std::to_string(view.size()) +
+                            " bytes, found them past its end");
       out->resize(ncomp, static_cast<Eigen::Index>(count));
       const uint8_t* base = view.data() + a.byteOffset;
       for (uint64_t i = 0; i < count; ++i)
@@ -597,14 +634,16 @@ class GltfReader {
       if (itype != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
           itype != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
           itype != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-        return InvalidInput(where + ": sparse.indices.componentType: expected an unsigned "
-                                    "integer type, found " + std::to_string(itype));
+        return InvalidInput(where +
+                            ": sparse.indices.componentType: expected an unsigned "
+                            "integer type, found " +
+                            std::to_string(itype));
       std::span<const uint8_t> iview, vview;
       uint64_t unused;
-      RIGCAST_RETURN_IF_ERROR(view_bytes(a.sparse.indices.bufferView, where + " sparse.indices",
-                                         &iview, &unused));
-      RIGCAST_RETURN_IF_ERROR(view_bytes(a.sparse.values.bufferView, where + " sparse.values",
-                                         &vview, &unused));
+      RIGCAST_RETURN_IF_ERROR(
+          view_bytes(a.sparse.indices.bufferView, where + " sparse.indices", &iview, &unused));
+      RIGCAST_RETURN_IF_ERROR(
+          view_bytes(a.sparse.values.bufferView, where + " sparse.values", &vview, &unused));
       const uint64_t isize = component_size(itype);
       const int64_t ioff = a.sparse.indices.byteOffset, voff = a.sparse.values.byteOffset;
       if (ioff < 0 || static_cast<uint64_t>(ioff) > iview.size() ||
@@ -623,9 +662,8 @@ class GltfReader {
         const uint64_t idx =
             static_cast<uint64_t>(read_component(iview.data() + ioff + k * isize, itype, false));
         if (idx >= count)
-          return InvalidInput(where + ": sparse.indices[" + std::to_string(k) +
-                              "]: expected < " + std::to_string(count) + ", found " +
-                              std::to_string(idx));
+          return InvalidInput(where + ": sparse.indices[" + std::to_string(k) + "]: expected < " +
+                              std::to_string(count) + ", found " + std::to_string(idx));
         for (int c = 0; c < ncomp; ++c)
           (*out)(c, static_cast<Eigen::Index>(idx)) = read_component(
               vview.data() + voff + k * elem + c * csize, a.componentType, a.normalized);
@@ -636,6 +674,10 @@ class GltfReader {
   }
 
   const std::string& name() const { return name_; }
+  // The most elements any accessor may claim: what the buffers could hold, plus slack.
+  uint64_t max_count() const { return total_bytes_ + 4096; }
+  // Dense expansion (sparse targets, zero-initialised accessors) is allowed up to this many bytes.
+  uint64_t max_expanded_bytes() const { return 64 * total_bytes_ + (64u << 20); }
 
  private:
   Status view_bytes(int index, const std::string& where, std::span<const uint8_t>* out,
@@ -708,8 +750,8 @@ Status convert_nodes(const tinygltf::Model& m, const std::string& name, Characte
         if (src.translation.size() != 3)
           return InvalidInput(where + ".translation: expected 3 numbers, found " +
                               std::to_string(src.translation.size()));
-        node.translation = Eigen::Vector3d(src.translation[0], src.translation[1],
-                                           src.translation[2]);
+        node.translation =
+            Eigen::Vector3d(src.translation[0], src.translation[1], src.translation[2]);
       }
       if (!src.rotation.empty()) {
         if (src.rotation.size() != 4)
@@ -784,8 +826,7 @@ Status convert_skins(const tinygltf::Model& m, const GltfReader& r, Character* c
       RIGCAST_RETURN_IF_ERROR(r.read(src.inverseBindMatrices, TINYGLTF_TYPE_MAT4,
                                      {TINYGLTF_COMPONENT_TYPE_FLOAT},
                                      static_cast<int64_t>(skin.joints.size()),
-                                     "skins[" + std::to_string(s) + "].inverseBindMatrices",
-                                     &ibm));
+                                     "skins[" + std::to_string(s) + "].inverseBindMatrices", &ibm));
       for (size_t j = 0; j < skin.joints.size(); ++j)
         skin.inverse_bind[j] = Eigen::Map<const Eigen::Matrix4d>(ibm.col(j).data());
     }
@@ -819,19 +860,29 @@ Status convert_mesh(const tinygltf::Model& m, const GltfReader& r, int mi, Chara
                           "].POSITION: expected an accessor index < " +
                           std::to_string(m.accessors.size()) + ", found " +
                           std::to_string(pos->second));
-    total += m.accessors[pos->second].count;
+    const uint64_t count = m.accessors[pos->second].count;
+    if (count > r.max_count())
+      return InvalidInput(r.name() + ": " + mwhere + ".primitives[" + std::to_string(p) +
+                          "].POSITION: expected a count the file's buffers justify (at most " +
+                          std::to_string(r.max_count()) + "), found " + std::to_string(count));
+    total += count;
     skinned = skinned || prim.attributes.count("JOINTS_0") || prim.attributes.count("WEIGHTS_0");
   }
   if (total > static_cast<uint64_t>(std::numeric_limits<int>::max()))
     return InvalidInput(r.name() + ": " + mwhere + ": expected fewer than 2^31 vertices, found " +
                         std::to_string(total));
+  // (targets + neutral + joints/weights) x 3 doubles per vertex, checked without overflow.
+  if (total > 0 && ntargets + 3 > r.max_expanded_bytes() / (total * 3 * sizeof(double)))
+    return InvalidInput(
+        r.name() + ": " + mwhere + ": expected at most " + std::to_string(r.max_expanded_bytes()) +
+        " bytes of dense vertices and targets for these buffers, found " + std::to_string(total) +
+        " vertices x " + std::to_string(ntargets) + " targets");
   const Eigen::Index v = static_cast<Eigen::Index>(total);
   out->neutral.resize(3, v);
   out->targets.resize(ntargets);
   std::vector<std::string> names;
   auto extras_names = mesh.extras.Get("targetNames");
-  if (mesh.extras.IsObject() && extras_names.IsArray() &&
-      extras_names.ArrayLen() == ntargets) {
+  if (mesh.extras.IsObject() && extras_names.IsArray() && extras_names.ArrayLen() == ntargets) {
     for (size_t k = 0; k < ntargets; ++k)
       names.push_back(extras_names.Get(static_cast<int>(k)).IsString()
                           ? extras_names.Get(static_cast<int>(k)).Get<std::string>()
@@ -869,35 +920,35 @@ Status convert_mesh(const tinygltf::Model& m, const GltfReader& r, int mi, Chara
       auto j = prim.attributes.find("JOINTS_0");
       auto w = prim.attributes.find("WEIGHTS_0");
       if (j != prim.attributes.end() && w != prim.attributes.end()) {
-        RIGCAST_RETURN_IF_ERROR(r.read(j->second, TINYGLTF_TYPE_VEC4,
-                                       {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT},
-                                       pv, pwhere + ".JOINTS_0", &buf));
+        RIGCAST_RETURN_IF_ERROR(
+            r.read(j->second, TINYGLTF_TYPE_VEC4,
+                   {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT},
+                   pv, pwhere + ".JOINTS_0", &buf));
         out->joints.middleCols(offset, pv) = buf.cast<int>();
-        RIGCAST_RETURN_IF_ERROR(r.read(w->second, TINYGLTF_TYPE_VEC4,
-                                       {TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT},
-                                       pv, pwhere + ".WEIGHTS_0", &buf));
+        RIGCAST_RETURN_IF_ERROR(
+            r.read(w->second, TINYGLTF_TYPE_VEC4,
+                   {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                    TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT},
+                   pv, pwhere + ".WEIGHTS_0", &buf));
         for (Eigen::Index i = 0; i < pv; ++i) {
           const double sum = buf.col(i).sum();
           if (buf.col(i).minCoeff() < 0)
             return InvalidInput(r.name() + ": " + pwhere + ".WEIGHTS_0: vertex " +
                                 std::to_string(i) + ": expected weights >= 0, found " +
                                 std::to_string(buf.col(i).minCoeff()));
-          out->weights.col(offset + i) = sum > 0 ? Eigen::Vector4d(buf.col(i) / sum)
-                                                 : Eigen::Vector4d::Zero();
+          out->weights.col(offset + i) =
+              sum > 0 ? Eigen::Vector4d(buf.col(i) / sum) : Eigen::Vector4d::Zero();
         }
       }
     }
     // Triangles.
     std::vector<int64_t> idx;
     if (prim.indices >= 0) {
-      RIGCAST_RETURN_IF_ERROR(r.read(prim.indices, TINYGLTF_TYPE_SCALAR,
-                                     {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
-                                     -1, pwhere + ".indices", &buf));
+      RIGCAST_RETURN_IF_ERROR(
+          r.read(prim.indices, TINYGLTF_TYPE_SCALAR,
+                 {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                  TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
+                 -1, pwhere + ".indices", &buf));
       idx.resize(buf.cols());
       for (Eigen::Index i = 0; i < buf.cols(); ++i) {
         idx[i] = static_cast<int64_t>(buf(0, i));
@@ -920,8 +971,8 @@ Status convert_mesh(const tinygltf::Model& m, const GltfReader& r, int mi, Chara
     const size_t ni = idx.size();
     if (mode == TINYGLTF_MODE_TRIANGLES) {
       if (ni % 3 != 0)
-        return InvalidInput(r.name() + ": " + pwhere + ": expected a multiple of 3 indices, found " +
-                            std::to_string(ni));
+        return InvalidInput(r.name() + ": " + pwhere +
+                            ": expected a multiple of 3 indices, found " + std::to_string(ni));
       for (size_t i = 0; i + 2 < ni; i += 3) {
         tris.push_back(static_cast<int>(offset + idx[i]));
         tris.push_back(static_cast<int>(offset + idx[i + 1]));
@@ -985,13 +1036,14 @@ Expected<Character> load(std::span<const uint8_t> bytes, const std::string& name
         rewritten = build_glb(rewritten_text, *container);
         to_load = rewritten;
       } else {
-        to_load = std::span<const uint8_t>(
-            reinterpret_cast<const uint8_t*>(rewritten_text.data()), rewritten_text.size());
+        to_load = std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(rewritten_text.data()),
+                                           rewritten_text.size());
       }
     }
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(&keep_image_as_is, nullptr);
-    if (!allow_files) loader.SetFsCallbacks({&no_file_exists, &same_path, &no_read, &no_write, nullptr});
+    if (!allow_files)
+      loader.SetFsCallbacks({&no_file_exists, &same_path, &no_read, &no_write, nullptr});
     tinygltf::Model model;
     std::string err, warn;
     const bool ok =
@@ -1007,8 +1059,8 @@ Expected<Character> load(std::span<const uint8_t> bytes, const std::string& name
   } catch (const std::bad_alloc&) {
     return Internal(name + ": out of memory while loading the glTF document");
   } catch (const std::exception& e) {
-    return InvalidInput(name + ": glTF: expected a well-formed document, found: " +
-                        one_line(e.what()));
+    return InvalidInput(name +
+                        ": glTF: expected a well-formed document, found: " + one_line(e.what()));
   } catch (...) {
     return InvalidInput(name + ": glTF: expected a well-formed document, found an unknown error");
   }

@@ -54,7 +54,8 @@ nlohmann::json character_summary_json(const Character& c) {
     for (size_t p = 0; p < m.primitive_offsets.size(); ++p) {
       const int end = p + 1 < m.primitive_offsets.size() ? m.primitive_offsets[p + 1]
                                                          : static_cast<int>(m.neutral.cols());
-      prims.push_back({{"offset", m.primitive_offsets[p]}, {"vertices", end - m.primitive_offsets[p]}});
+      prims.push_back(
+          {{"offset", m.primitive_offsets[p]}, {"vertices", end - m.primitive_offsets[p]}});
     }
     jm["primitives"] = std::move(prims);
     json targets = json::array();
@@ -70,7 +71,8 @@ nlohmann::json character_summary_json(const Character& c) {
   for (const CharacterSkin& s : c.skins) {
     json names = json::array();
     for (int n : s.joints) {
-      const std::string& name = n >= 0 && n < static_cast<int>(c.nodes.size()) ? c.nodes[n].name : "";
+      const std::string& name =
+          n >= 0 && n < static_cast<int>(c.nodes.size()) ? c.nodes[n].name : "";
       names.push_back(name);
       if (seen.insert(n).second) joints.push_back(name);
     }

@@ -100,7 +100,8 @@ Status read_obj(const std::string& path, bool faces, ObjData* out) {
 
 bool is_obj(const fs::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext == ".obj";
 }
 
@@ -129,9 +130,10 @@ Expected<Character> load_obj_folder_character(const std::string& dir, const std:
       for (const auto& p : objs)
         if (p.filename().string().find("neutral") != std::string::npos) cands.push_back(p);
       if (cands.size() != 1)
-        return InvalidInput(dir + ": neutral: expected neutral.obj or one .obj named *neutral*, "
-                                  "found " + std::to_string(cands.size()) +
-                                  " candidates (name it with --neutral)");
+        return InvalidInput(dir +
+                            ": neutral: expected neutral.obj or one .obj named *neutral*, "
+                            "found " +
+                            std::to_string(cands.size()) + " candidates (name it with --neutral)");
       neutral_path = cands[0];
     }
 
@@ -168,8 +170,8 @@ Expected<Character> load_obj_folder_character(const std::string& dir, const std:
     mesh.name = neutral_path.stem().string();
     mesh.neutral = Eigen::Map<const Eigen::Matrix3Xd>(base.v.data(), 3, v);
     mesh.primitive_offsets = {0};
-    mesh.triangles =
-        Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<Eigen::Index>(tris.size() / 3));
+    mesh.triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3,
+                                                        static_cast<Eigen::Index>(tris.size() / 3));
     for (const auto& p : objs) {
       if (p == neutral_path) continue;
       ObjData shape;

@@ -113,20 +113,29 @@ class ClipSolver {
     for (Eigen::MatrixXd* m : {&z_, &r_, &y_, &p_, &q_}) m->resize(kf_, t_);
   }
 
-  // w: Kf x T warm start (feasible), state: its active set. Returns outer iterations.
+  // w: Kf x T warm start, state: its active set; both out. Returns the outer iterations.
   int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
             BlendshapeSolveReport& rep) {
+    build_active(state);
+    z_.noalias() = bs_.Vt * w;
+    project_onto_face(state);
+    return iterate(w, state, rep);
+  }
+
+ private:
+  int iterate(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
+              BlendshapeSolveReport& rep) {
     const double thr = bs_.settings.tolerance * bs_.tau * std::sqrt(double(kf_) * double(t_));
     const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
     const double w_tol = 1e-9;
+    // Inexact outer iterations first (the active set is still moving, a rough inner solve is
+    // enough to move it); the loop only ends after a tight solve that changes nothing.
+    bool tight = false;
     int outer = 0;
     for (; outer < bs_.settings.max_iterations; ++outer) {
-      build_active(w, state);
-      z_.noalias() = bs_.Vt * w;
-      rep.inner_iterations += pcg(thr);
+      rep.inner_iterations += pcg(thr, tight ? 0.0 : 0.1);
       w.noalias() = bs_.V * z_;
-      apply_h(z_, r_);
-      r_ -= gt_;  // gradient in z
+      gradient(r_);
       int changes = 0;
       for (Eigen::Index t = 0; t < t_; ++t) {
         for (int i = 0; i < kf_; ++i) {
@@ -141,7 +150,12 @@ class ClipSolver {
           }
         }
       }
-      if (!changes) break;
+      if (!changes && tight) break;
+      if (!changes) tight = true;
+      if (changes) {
+        build_active(state);
+        project_onto_face(state);
+      }
     }
     for (Eigen::Index t = 0; t < t_; ++t)
       for (int i = 0; i < kf_; ++i)
@@ -152,83 +166,131 @@ class ClipSolver {
     return outer + 1;
   }
 
- private:
-  double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
+  using Vec = Eigen::Map<Eigen::VectorXd>;
+  using CVec = Eigen::Map<const Eigen::VectorXd>;
 
-  void build_active(Eigen::MatrixXd& w,
-                    const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
+  double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
+  Vec col(Eigen::MatrixXd& m, Eigen::Index t) const { return Vec(m.data() + t * kf_, kf_); }
+  CVec col(const Eigen::MatrixXd& m, Eigen::Index t) const { return CVec(m.data() + t * kf_, kf_); }
+
+  void build_active(const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
     act_off_.assign(t_ + 1, 0);
     act_.clear();
     for (Eigen::Index t = 0; t < t_; ++t) {
       for (int i = 0; i < kf_; ++i)
-        if (state(i, t)) {
-          act_.push_back(i);
-          w(i, t) = state(i, t) < 0 ? bs_.lo(i) : bs_.hi(i);  // on the face exactly
-        }
+        if (state(i, t)) act_.push_back(i);
       act_off_[t + 1] = static_cast<int>(act_.size());
     }
   }
 
-  // Removes the components along the active rows of V (orthonormal) from every column.
-  void project(Eigen::MatrixXd& x) const {
-    for (Eigen::Index t = 0; t < t_; ++t)
-      for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
-        const auto v = bs_.Vt.col(act_[j]);
-        x.col(t) -= v.dot(x.col(t)) * v;
-      }
-  }
-
-  // out = Htilde x: diag(lambda + s c_t) x_t - s (x_{t-1} + x_{t+1}) - (D_J V)'(D_J V) x_t.
-  void apply_h(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
+  // Moves z_ onto the face: w_i = V_i. z = bound for every active (i, t). The rows of V are
+  // orthonormal, so one correction along each row sets it without disturbing the others.
+  void project_onto_face(const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
     for (Eigen::Index t = 0; t < t_; ++t) {
-      out.col(t) = (bs_.lambda.array() + s_ * coupling(t)) * x.col(t).array();
-      if (t > 0) out.col(t) -= s_ * x.col(t - 1);
-      if (t + 1 < t_) out.col(t) -= s_ * x.col(t + 1);
-      for (int m : fr_.of(t))
-        for (int c = 0; c < 3; ++c) {
-          const auto u = bs_.DVt.col(3 * m + c);
-          out.col(t) -= u.dot(x.col(t)) * u;
-        }
+      Vec z = col(z_, t);
+      for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
+        const int i = act_[j];
+        const auto v = bs_.Vt.col(i);
+        const double b = state(i, t) < 0 ? bs_.lo(i) : bs_.hi(i);
+        z += (b - v.dot(z)) * v;
+      }
     }
   }
 
-  // out = (the unmasked, unbounded clip Hessian)^-1 x, one tridiagonal solve per mode.
-  void precondition(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
-    out.col(0) = x.col(0);
-    for (Eigen::Index t = 1; t < t_; ++t)
-      out.col(t) = x.col(t) + s_ * inv_m_.col(t - 1).cwiseProduct(out.col(t - 1));
-    out.col(t_ - 1) = inv_m_.col(t_ - 1).cwiseProduct(out.col(t_ - 1));
-    for (Eigen::Index t = t_ - 2; t >= 0; --t)
-      out.col(t) = inv_m_.col(t).cwiseProduct(out.col(t) + s_ * out.col(t + 1));
+  // Removes the components along frame t's active rows of V.
+  void project(Vec x, Eigen::Index t) const {
+    for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
+      const auto v = bs_.Vt.col(act_[j]);
+      x -= v.dot(x) * v;
+    }
   }
 
-  // Projected preconditioned CG on z_ (which satisfies the active constraints on entry).
-  int pcg(double thr) {
-    apply_h(z_, q_);
-    r_ = gt_ - q_;
-    project(r_);
-    if (r_.norm() <= thr) return 0;
-    precondition(r_, y_);
-    project(y_);
+  // out_t = Htilde x: diag(lambda + s c_t) x_t - s (x_{t-1} + x_{t+1}) - (D_J V)'(D_J V) x_t.
+  void apply_h_col(const Eigen::MatrixXd& x, Eigen::Index t, Vec out) const {
+    out = (bs_.lambda.array() + s_ * coupling(t)) * col(x, t).array();
+    if (t > 0) out -= s_ * col(x, t - 1);
+    if (t + 1 < t_) out -= s_ * col(x, t + 1);
+    for (int m : fr_.of(t))
+      for (int c = 0; c < 3; ++c) {
+        const auto u = bs_.DVt.col(3 * m + c);
+        out -= u.dot(col(x, t)) * u;
+      }
+  }
+
+  // out = Htilde z_ - gt_ (the gradient in z), unprojected.
+  void gradient(Eigen::MatrixXd& out) const {
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      apply_h_col(z_, t, col(out, t));
+      col(out, t) -= col(gt_, t);
+    }
+  }
+
+  // q_ = Pi Htilde p_; returns <p_, q_>.
+  double apply_h_projected() {
+    double pq = 0;
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      Vec q = col(q_, t);
+      apply_h_col(p_, t, q);
+      project(q, t);
+      pq += q.dot(col(p_, t));
+    }
+    return pq;
+  }
+
+  // y_ = Pi M r_ with M the unmasked, unbounded clip Hessian's inverse (one tridiagonal solve
+  // per mode, vectorised over modes); returns <r_, y_>.
+  double precondition() {
+    col(y_, 0) = col(r_, 0);
+    for (Eigen::Index t = 1; t < t_; ++t)
+      col(y_, t) = col(r_, t) + s_ * col(inv_m_, t - 1).cwiseProduct(col(y_, t - 1));
+    col(y_, t_ - 1) = col(inv_m_, t_ - 1).cwiseProduct(col(y_, t_ - 1));
+    double ry = 0;
+    for (Eigen::Index t = t_ - 1; t >= 0; --t) {
+      if (t + 1 < t_) {
+        col(y_, t) = col(inv_m_, t).cwiseProduct(col(y_, t) + s_ * col(y_, t + 1));
+        project(col(y_, t + 1), t + 1);  // no longer needed unprojected
+        ry += col(r_, t + 1).dot(col(y_, t + 1));
+      }
+    }
+    project(col(y_, 0), 0);
+    ry += col(r_, 0).dot(col(y_, 0));
+    return ry;
+  }
+
+  // Projected preconditioned CG on z_ (on the face on entry). Stops at ||r|| <= max(thr,
+  // rel * ||r_0||).
+  int pcg(double thr, double rel) {
+    double rr = 0;
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      Vec r = col(r_, t);
+      apply_h_col(z_, t, r);
+      r = col(gt_, t) - r;
+      project(r, t);
+      rr += r.squaredNorm();
+    }
+    const double stop = std::max(thr, rel * std::sqrt(rr));
+    if (std::sqrt(rr) <= stop) return 0;
+    double rho = precondition();
     p_ = y_;
-    double rho = r_.cwiseProduct(y_).sum();
     const int max_it = 20 * kf_ + 200;
     int it = 0;
     while (it < max_it) {
       ++it;
-      apply_h(p_, q_);
-      project(q_);
-      const double pq = p_.cwiseProduct(q_).sum();
+      const double pq = apply_h_projected();
       if (!(pq > 0)) break;
       const double alpha = rho / pq;
-      z_ += alpha * p_;
-      r_ -= alpha * q_;
-      if (r_.norm() <= thr) break;
-      precondition(r_, y_);
-      project(y_);
-      const double rho_new = r_.cwiseProduct(y_).sum();
-      p_ = y_ + (rho_new / rho) * p_;
+      rr = 0;
+      for (Eigen::Index t = 0; t < t_; ++t) {
+        col(z_, t) += alpha * col(p_, t);
+        Vec r = col(r_, t);
+        r -= alpha * col(q_, t);
+        rr += r.squaredNorm();
+      }
+      if (std::sqrt(rr) <= stop) break;
+      const double rho_new = precondition();
+      const double beta = rho_new / rho;
       rho = rho_new;
+      for (Eigen::Index t = 0; t < t_; ++t) col(p_, t) = col(y_, t) + beta * col(p_, t);
     }
     return it;
   }
@@ -250,7 +312,7 @@ void gauss_seidel(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixXd&
                   BlendshapeSolveReport& rep) {
   const int kf = bs.solved_count();
   const Eigen::Index frames = fr.y.cols();
-  Eigen::MatrixXd g = bs.op[0].D.transpose() * fr.y;
+  Eigen::MatrixXd g = bs.op[0].Dt * fr.y;
   g.colwise() -= bs.h;
   BoundedLsqWorkspace ws(kf, 3 * bs.markers);
   Eigen::VectorXd rhs(kf), w0(kf), wn(kf);

@@ -85,20 +85,20 @@ void face_solve(const BoundedLsqOperator& op, int nj, const double* lo, const do
   // t = U w_A-part (U = D[J, :]), for the masked correction of the right-hand side.
   for (int r = 0; r < nj; ++r) {
     double v = 0;
-    for (int j = 0; j < a; ++j) v += op.D(ws.rows(r), ws.act(j)) * ws.wf(ws.act(j));
+    for (int j = 0; j < a; ++j) v += op.Dt(ws.act(j), ws.rows(r)) * ws.wf(ws.act(j));
     ws.t(r) = v;
   }
   for (int j = 0; j < f; ++j) {
     const int i = ws.fre(j);
     double v = ws.g(i);
     for (int l = 0; l < a; ++l) v -= op.H(i, ws.act(l)) * ws.wf(ws.act(l));
-    for (int r = 0; r < nj; ++r) v += op.D(ws.rows(r), i) * ws.t(r);
+    for (int r = 0; r < nj; ++r) v += op.Dt(i, ws.rows(r)) * ws.t(r);
     ws.rhs(j) = v;
     for (int l = 0; l <= j; ++l) ws.HFF(j, l) = op.H(i, ws.fre(l));
   }
   if (nj) {
     for (int r = 0; r < nj; ++r)
-      for (int j = 0; j < f; ++j) ws.UF(r, j) = op.D(ws.rows(r), ws.fre(j));
+      for (int j = 0; j < f; ++j) ws.UF(r, j) = op.Dt(ws.fre(j), ws.rows(r));
     ws.HFF.topLeftCorner(f, f).template triangularView<Eigen::Lower>() -=
         ws.UF.topLeftCorner(nj, f).transpose() * ws.UF.topLeftCorner(nj, f);
   }
@@ -106,14 +106,12 @@ void face_solve(const BoundedLsqOperator& op, int nj, const double* lo, const do
   cholesky_solve(ws.HFF, f, ws.rhs.data());
   for (int j = 0; j < f; ++j) ws.wf(ws.fre(j)) = ws.rhs(j);
   for (int r = 0; r < nj; ++r) {
-    double v = 0;
-    for (int i = 0; i < k; ++i) v += op.D(ws.rows(r), i) * ws.wf(i);
-    ws.t(r) = v;
+    ws.t(r) = op.Dt.col(ws.rows(r)).dot(ws.wf);
   }
   for (int j = 0; j < a; ++j) {
     const int i = ws.act(j);
     double v = op.H.col(i).dot(ws.wf) - ws.g(i);  // H symmetric: row i = column i
-    for (int r = 0; r < nj; ++r) v -= op.D(ws.rows(r), i) * ws.t(r);
+    for (int r = 0; r < nj; ++r) v -= op.Dt(i, ws.rows(r)) * ws.t(r);
     ws.mu(j) = v;
   }
 }
@@ -125,7 +123,7 @@ bool wrong_sign(int8_t s, double mu, double tol) { return s < 0 ? mu < -tol : mu
 BoundedLsqOperator BoundedLsqOperator::make(const Eigen::MatrixXd& D, const Eigen::MatrixXd& H,
                                             const Eigen::MatrixXd& P, double weight_range) {
   BoundedLsqOperator op;
-  op.D = D;
+  op.Dt = D.transpose();
   op.H = H;
   op.P = P;
   op.Q.noalias() = P * D.transpose();
@@ -166,7 +164,7 @@ int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing
     for (int r = 0; r < nj; ++r) {
       ws.QJ.col(r) = op.Q.col(ws.rows(r));
       for (int c = 0; c <= r; ++c) ws.S(r, c) = (r == c ? 1.0 : 0.0) - op.R(ws.rows(r), ws.rows(c));
-      ws.t(r) = op.D.row(ws.rows(r)).dot(w0v);
+      ws.t(r) = op.Dt.col(ws.rows(r)).dot(w0v);
     }
     // I - R_JJ is SPD exactly when Ht is; its pivots measure how much of H the mask removes.
     if (!cholesky(ws.S, nj)) return -1;

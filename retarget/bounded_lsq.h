@@ -18,7 +18,7 @@
 namespace rigcast {
 
 struct BoundedLsqOperator {
-  Eigen::MatrixXd D;      // 3N x K design (mm), the rows a missing marker removes
+  Eigen::MatrixXd Dt;     // K x 3N: the design D transposed (a marker's rows contiguous), mm
   Eigen::MatrixXd H;      // K x K, SPD (mm^2)
   Eigen::MatrixXd P;      // K x K, H^-1
   Eigen::MatrixXd Q;      // K x 3N, P D'

@@ -300,6 +300,18 @@ TEST(BlendshapeSolve, KktConditionsHoldWithBounds) {
       EXPECT_LT(v, 1e-6) << "seed " << seed << " s " << s;
       EXPECT_GT(at_bounds, 20) << "seed " << seed;  // the bounds matter here
       EXPECT_TRUE(rep.converged);
+      if (s == 0) continue;
+      // The fallback (projected block Gauss-Seidel over frames) when the clip's active-set loop
+      // is cut short reaches the same optimum.
+      st.max_iterations = 1;
+      BlendshapeSolveReport fb;
+      const Eigen::MatrixXd wf = solve(precompute(rig, st), y, &fb);
+      EXPECT_TRUE(fb.converged);
+      EXPECT_LT(kkt_violation(objective_gradient(rig, y, wf, st.l2 * tau, st.l1 * tau, s * tau), wf,
+                              0, 1, tau),
+                1e-6)
+          << "fallback, seed " << seed << " s " << s;
+      EXPECT_LT((wf - w).cwiseAbs().maxCoeff(), 1e-6) << "fallback, seed " << seed;
     }
   }
 }

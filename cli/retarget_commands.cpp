@@ -1,0 +1,79 @@
+// rigcast retarget / map init.
+#include <cstdio>
+#include <memory>
+
+#include "rigcast/cli/command.h"
+#include "rigcast/retarget/map_init.h"
+#include "rigcast/retarget/retarget_command.h"
+
+namespace rigcast::cli {
+namespace {
+
+int print_log(const Status& s, const std::vector<std::string>& log) {
+  if (s.ok())
+    for (const auto& line : log) std::printf("%s\n", line.c_str());
+  return report(s);
+}
+
+}  // namespace
+
+void add_retarget_commands(CLI::App& app, Action* action) {
+  auto rt = std::make_shared<RetargetOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "retarget", "Drive a character's rig with marker takes or PCA parameters; write glTF");
+  cmd->add_option("--character", rt->character, "Character: .glb/.gltf, .fbx/.dae/.obj, or a folder of OBJ shapes")
+      ->required();
+  cmd->add_option("--neutral", rt->neutral, "OBJ folder: the neutral shape's file name");
+  cmd->add_option("--map", rt->map, "Correspondence map (rigcast map init writes one)")->required();
+  cmd->add_option("--markers", rt->takes, "Marker takes; each becomes one animation");
+  cmd->add_option("--params", rt->params, "PCA parameter files (with --basis and --speaker)");
+  cmd->add_option("--basis", rt->basis, "basis.json the parameters belong to");
+  cmd->add_option("--speaker", rt->speaker, "Basis speaker whose mean reconstructs the parameters");
+  cmd->add_flag("--static-only", rt->static_only, "Use the static part of static + delta files");
+  cmd->add_option("--solver", rt->solver, "Rig solver (default: the map's; blendshape)");
+  cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--out", rt->out, "Animated character to write (.glb or .gltf)")->required();
+  cmd->add_option("--report", rt->report, "JSON report: per clip frames, fit error, jitter, time");
+  cmd->callback([rt, action] {
+    *action = [rt] {
+      std::vector<std::string> log;
+      return print_log(retarget(*rt, &log), log);
+    };
+  });
+
+  CLI::App* map = app.add_subcommand("map", "Correspondence maps between markers and a character");
+  map->require_subcommand(1);
+  auto mi = std::make_shared<std::pair<std::vector<std::string>, MapInitOptions>>();
+  cmd = map->add_subcommand("init", "A first map from >= 3 landmarks (similarity fit + snap)");
+  cmd->add_option("--markers", mi->second.markers, "Neutral marker take")->required();
+  cmd->add_option("--frame", mi->second.frame, "Neutral frame (0-based, default 0)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--character", mi->second.character, "Character file or OBJ folder")->required();
+  cmd->add_option("--neutral", mi->second.neutral, "OBJ folder: the neutral shape's file name");
+  cmd->add_option("--mesh", mi->second.mesh, "Mesh the markers sit on (default: most morph targets)");
+  cmd->add_option("--landmark", mi->first, "MARKER=VERTEX (at least 3)")->required();
+  cmd->add_option("--stabilize", mi->second.stabilize, "Stable markers to record in the map")
+      ->delimiter(',');
+  cmd->add_option("--drop", mi->second.drop, "Leave out markers whose whole name matches");
+  cmd->add_option("--out", mi->second.out, "Map to write (MAP.json)")->required();
+  cmd->callback([mi, action] {
+    *action = [mi] {
+      mi->second.landmarks.clear();
+      for (const auto& l : mi->first) {
+        const size_t eq = l.rfind('=');
+        int v = -1;
+        try {
+          if (eq != std::string::npos && eq > 0) v = std::stoi(l.substr(eq + 1));
+        } catch (const std::exception&) {
+        }
+        if (v < 0) return report(InvalidInput("--landmark '" + l + "': expected MARKER=VERTEX"));
+        mi->second.landmarks.emplace_back(l.substr(0, eq), v);
+      }
+      std::vector<std::string> log;
+      return print_log(map_init(mi->second, &log), log);
+    };
+  });
+}
+
+}  // namespace rigcast::cli

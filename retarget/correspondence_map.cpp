@@ -1,0 +1,311 @@
+#include "rigcast/retarget/correspondence_map.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include "rigcast/io/atomic_file.h"
+#include "rigcast/io/byte_source.h"
+
+namespace rigcast {
+namespace {
+
+class Reader {
+ public:
+  Reader(const std::string& file) : file_(file) {}
+  Status error(const std::string& field, const std::string& expected, const nlohmann::json& v) {
+    std::string found = v.dump();
+    if (found.size() > 60) found = found.substr(0, 57) + "...";
+    return InvalidInput(file_ + ": " + field + ": expected " + expected + ", found " + found);
+  }
+  Status number(const nlohmann::json& v, const std::string& field, double& out) {
+    if (!v.is_number() || !std::isfinite(v.get<double>()))
+      return error(field, "a finite number", v);
+    out = v.get<double>();
+    return Status::Ok();
+  }
+  Status integer(const nlohmann::json& v, const std::string& field, int& out, int lo) {
+    if (!v.is_number_integer() || v.get<int64_t>() < lo || v.get<int64_t>() > (1ll << 31) - 1)
+      return error(field, "an integer >= " + std::to_string(lo), v);
+    out = static_cast<int>(v.get<int64_t>());
+    return Status::Ok();
+  }
+  Status string(const nlohmann::json& v, const std::string& field, std::string& out) {
+    if (!v.is_string() || v.get<std::string>().empty())
+      return error(field, "a non-empty string", v);
+    out = v.get<std::string>();
+    return Status::Ok();
+  }
+  Status vec3(const nlohmann::json& v, const std::string& field, Eigen::Vector3d& out) {
+    if (!v.is_array() || v.size() != 3) return error(field, "an array of 3 numbers", v);
+    for (int i = 0; i < 3; ++i)
+      RIGCAST_RETURN_IF_ERROR(number(v[i], field + "[" + std::to_string(i) + "]", out[i]));
+    return Status::Ok();
+  }
+
+ private:
+  std::string file_;
+};
+
+}  // namespace
+
+std::string CorrespondenceMap::mesh_target(const std::string& name) const {
+  auto it = target_names.find(name);
+  return it == target_names.end() ? name : it->second;
+}
+
+std::string CorrespondenceMap::neutral_take_path() const {
+  if (neutral_take.empty()) return {};
+  const std::filesystem::path p(neutral_take);
+  if (p.is_absolute() || file.empty()) return neutral_take;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
+                                                     const std::string& file) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) return InvalidInput(file + ": expected a JSON document (rigcast-map)");
+  if (!j.is_object()) return InvalidInput(file + ": expected a JSON object (rigcast-map)");
+  Reader r(file);
+  CorrespondenceMap m;
+  m.file = file;
+  if (j.value("format", std::string()) != "rigcast-map")
+    return r.error("format", "\"rigcast-map\"", j.value("format", nlohmann::json()));
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
+    return r.error("version", "1", j.value("version", nlohmann::json()));
+  if (j.contains("mesh")) {
+    if (j["mesh"].is_number_integer()) {
+      int idx = 0;
+      RIGCAST_RETURN_IF_ERROR(r.integer(j["mesh"], "mesh", idx, 0));
+      m.mesh = std::to_string(idx);
+    } else {
+      RIGCAST_RETURN_IF_ERROR(r.string(j["mesh"], "mesh", m.mesh));
+    }
+  }
+  if (j.contains("mesh_unit_mm")) {
+    RIGCAST_RETURN_IF_ERROR(r.number(j["mesh_unit_mm"], "mesh_unit_mm", m.mesh_unit_mm));
+    if (!(m.mesh_unit_mm > 0)) return r.error("mesh_unit_mm", "a number > 0", j["mesh_unit_mm"]);
+  }
+  if (!j.contains("markers") || !j["markers"].is_array() || j["markers"].empty())
+    return r.error("markers", "a non-empty array", j.value("markers", nlohmann::json()));
+  std::map<std::string, int> seen;
+  for (size_t i = 0; i < j["markers"].size(); ++i) {
+    const auto& e = j["markers"][i];
+    const std::string f = "markers[" + std::to_string(i) + "]";
+    if (!e.is_object()) return r.error(f, "an object", e);
+    MarkerCorrespondence c;
+    RIGCAST_RETURN_IF_ERROR(r.string(e.value("name", nlohmann::json()), f + ".name", c.name));
+    if (!seen.emplace(c.name, static_cast<int>(i)).second)
+      return r.error(f + ".name", "a name not used before", e["name"]);
+    if (e.contains("vertex")) {
+      RIGCAST_RETURN_IF_ERROR(r.integer(e["vertex"], f + ".vertex", c.vertex, 0));
+    } else if (e.contains("triangle")) {
+      RIGCAST_RETURN_IF_ERROR(r.integer(e["triangle"], f + ".triangle", c.triangle, 0));
+      RIGCAST_RETURN_IF_ERROR(
+          r.vec3(e.value("barycentric", nlohmann::json()), f + ".barycentric", c.barycentric));
+      if (std::abs(c.barycentric.sum() - 1) > 1e-6 || c.barycentric.minCoeff() < -1e-9)
+        return r.error(f + ".barycentric", "3 weights >= 0 that sum to 1", e["barycentric"]);
+    } else {
+      return r.error(f, "a \"vertex\" or a \"triangle\" with \"barycentric\"", e);
+    }
+    m.markers.push_back(c);
+  }
+  if (!j.contains("neutral") || !j["neutral"].is_object())
+    return r.error("neutral", "an object with \"take\" or \"positions\"",
+                   j.value("neutral", nlohmann::json()));
+  const auto& n = j["neutral"];
+  if (n.contains("take")) {
+    RIGCAST_RETURN_IF_ERROR(r.string(n["take"], "neutral.take", m.neutral_take));
+    if (n.contains("frame"))
+      RIGCAST_RETURN_IF_ERROR(r.integer(n["frame"], "neutral.frame", m.neutral_frame, 0));
+  } else if (n.contains("positions") && n["positions"].is_object()) {
+    for (auto it = n["positions"].begin(); it != n["positions"].end(); ++it) {
+      Eigen::Vector3d p;
+      RIGCAST_RETURN_IF_ERROR(r.vec3(it.value(), "neutral.positions." + it.key(), p));
+      m.neutral_positions[it.key()] = p;
+    }
+    for (const auto& c : m.markers)
+      if (!m.neutral_positions.count(c.name))
+        return r.error("neutral.positions." + c.name, "a position for every marker",
+                       nlohmann::json());
+  } else {
+    return r.error("neutral", "an object with \"take\" or \"positions\"", n);
+  }
+  if (j.contains("stabilize")) {
+    if (!j["stabilize"].is_array())
+      return r.error("stabilize", "an array of marker names", j["stabilize"]);
+    for (size_t i = 0; i < j["stabilize"].size(); ++i) {
+      std::string s;
+      RIGCAST_RETURN_IF_ERROR(
+          r.string(j["stabilize"][i], "stabilize[" + std::to_string(i) + "]", s));
+      m.stabilize.push_back(s);
+    }
+    if (!m.stabilize.empty() && m.stabilize.size() < 3)
+      return r.error("stabilize", "at least 3 marker names", j["stabilize"]);
+  }
+  if (j.contains("rbf")) {
+    const auto& b = j["rbf"];
+    if (!b.is_object()) return r.error("rbf", "an object", b);
+    if (b.contains("kernel")) {
+      RIGCAST_RETURN_IF_ERROR(r.string(b["kernel"], "rbf.kernel", m.rbf_kernel));
+      if (m.rbf_kernel != "linear" && m.rbf_kernel != "thin-plate" && m.rbf_kernel != "cubic" &&
+          m.rbf_kernel != "gaussian" && m.rbf_kernel != "multiquadric")
+        return r.error("rbf.kernel", "linear (thin-plate), cubic, gaussian or multiquadric",
+                       b["kernel"]);
+    }
+    if (b.contains("shape"))
+      RIGCAST_RETURN_IF_ERROR(r.number(b["shape"], "rbf.shape", m.rbf_shape));
+    if (b.contains("lambda"))
+      RIGCAST_RETURN_IF_ERROR(r.number(b["lambda"], "rbf.lambda", m.rbf_lambda));
+  }
+  if (j.contains("solver")) {
+    const auto& s = j["solver"];
+    if (!s.is_object()) return r.error("solver", "an object", s);
+    if (s.contains("type"))
+      RIGCAST_RETURN_IF_ERROR(r.string(s["type"], "solver.type", m.solver_type));
+    if (s.contains("targets")) {
+      if (!s["targets"].is_array())
+        return r.error("solver.targets", "an array of target names", s["targets"]);
+      for (size_t i = 0; i < s["targets"].size(); ++i) {
+        std::string t;
+        RIGCAST_RETURN_IF_ERROR(
+            r.string(s["targets"][i], "solver.targets[" + std::to_string(i) + "]", t));
+        m.solver_targets.push_back(t);
+      }
+    }
+    for (auto [key, dst] : {std::pair{"l2", &m.l2}, {"l1", &m.l1}, {"smoothing", &m.smoothing}})
+      if (s.contains(key)) {
+        RIGCAST_RETURN_IF_ERROR(r.number(s[key], std::string("solver.") + key, *dst));
+        if (*dst < 0) return r.error(std::string("solver.") + key, "a number >= 0", s[key]);
+      }
+    if (s.contains("bounds")) {
+      if (!s["bounds"].is_object()) return r.error("solver.bounds", "an object", s["bounds"]);
+      for (auto it = s["bounds"].begin(); it != s["bounds"].end(); ++it) {
+        const std::string f = "solver.bounds." + it.key();
+        if (!it.value().is_array() || it.value().size() != 2)
+          return r.error(f, "[lower, upper]", it.value());
+        double lo, hi;
+        RIGCAST_RETURN_IF_ERROR(r.number(it.value()[0], f + "[0]", lo));
+        RIGCAST_RETURN_IF_ERROR(r.number(it.value()[1], f + "[1]", hi));
+        if (lo > hi) return r.error(f, "lower <= upper", it.value());
+        m.bounds[it.key()] = {lo, hi};
+      }
+    }
+    if (s.contains("fixed")) {
+      if (!s["fixed"].is_object()) return r.error("solver.fixed", "an object", s["fixed"]);
+      for (auto it = s["fixed"].begin(); it != s["fixed"].end(); ++it) {
+        double v;
+        RIGCAST_RETURN_IF_ERROR(r.number(it.value(), "solver.fixed." + it.key(), v));
+        m.fixed[it.key()] = v;
+      }
+    }
+  }
+  if (j.contains("target_names")) {
+    if (!j["target_names"].is_object())
+      return r.error("target_names", "an object", j["target_names"]);
+    for (auto it = j["target_names"].begin(); it != j["target_names"].end(); ++it) {
+      std::string v;
+      RIGCAST_RETURN_IF_ERROR(r.string(it.value(), "target_names." + it.key(), v));
+      m.target_names[it.key()] = v;
+    }
+  }
+  m.document = std::move(j);
+  return m;
+}
+
+Expected<CorrespondenceMap> load_correspondence_map(const std::string& path) {
+  auto src = open_file_source(path);
+  if (!src.ok()) return src.status();
+  if ((*src)->size() > (64u << 20))
+    return InvalidInput(path + ": a map larger than 64 MB is not a map");
+  auto text = read_all(**src);
+  if (!text.ok()) return text.status();
+  return parse_correspondence_map(*text, path);
+}
+
+nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
+  nlohmann::json j = m.document.is_object() ? m.document : nlohmann::json::object();
+  j["format"] = "rigcast-map";
+  j["version"] = 1;
+  if (!m.mesh.empty()) j["mesh"] = m.mesh;
+  j["mesh_unit_mm"] = m.mesh_unit_mm;
+  // Per-marker objects keep their unknown fields when the marker keeps its name.
+  std::map<std::string, nlohmann::json> old;
+  if (j.contains("markers") && j["markers"].is_array())
+    for (const auto& e : j["markers"])
+      if (e.is_object() && e.contains("name") && e["name"].is_string()) old[e["name"]] = e;
+  nlohmann::json markers = nlohmann::json::array();
+  for (const auto& c : m.markers) {
+    nlohmann::json e = old.count(c.name) ? old[c.name] : nlohmann::json::object();
+    e["name"] = c.name;
+    e.erase("vertex");
+    e.erase("triangle");
+    e.erase("barycentric");
+    if (c.vertex >= 0) {
+      e["vertex"] = c.vertex;
+    } else {
+      e["triangle"] = c.triangle;
+      e["barycentric"] = {c.barycentric.x(), c.barycentric.y(), c.barycentric.z()};
+    }
+    markers.push_back(e);
+  }
+  j["markers"] = markers;
+  nlohmann::json n =
+      j.contains("neutral") && j["neutral"].is_object() ? j["neutral"] : nlohmann::json::object();
+  n.erase("take"), n.erase("frame"), n.erase("positions");
+  if (!m.neutral_take.empty()) {
+    n["take"] = m.neutral_take;
+    n["frame"] = m.neutral_frame;
+  } else {
+    nlohmann::json p = nlohmann::json::object();
+    for (const auto& [name, v] : m.neutral_positions) p[name] = {v.x(), v.y(), v.z()};
+    n["positions"] = p;
+  }
+  j["neutral"] = n;
+  if (!m.stabilize.empty())
+    j["stabilize"] = m.stabilize;
+  else
+    j.erase("stabilize");
+  nlohmann::json rbf =
+      j.contains("rbf") && j["rbf"].is_object() ? j["rbf"] : nlohmann::json::object();
+  rbf["kernel"] = m.rbf_kernel;
+  rbf["shape"] = m.rbf_shape;
+  rbf["lambda"] = m.rbf_lambda;
+  j["rbf"] = rbf;
+  nlohmann::json s =
+      j.contains("solver") && j["solver"].is_object() ? j["solver"] : nlohmann::json::object();
+  s["type"] = m.solver_type;
+  if (!m.solver_targets.empty())
+    s["targets"] = m.solver_targets;
+  else
+    s.erase("targets");
+  s["l2"] = m.l2;
+  s["l1"] = m.l1;
+  s["smoothing"] = m.smoothing;
+  nlohmann::json bounds = nlohmann::json::object();
+  for (const auto& [k, v] : m.bounds) bounds[k] = {v.first, v.second};
+  if (!m.bounds.empty())
+    s["bounds"] = bounds;
+  else
+    s.erase("bounds");
+  if (!m.fixed.empty())
+    s["fixed"] = m.fixed;
+  else
+    s.erase("fixed");
+  j["solver"] = s;
+  if (!m.target_names.empty())
+    j["target_names"] = m.target_names;
+  else
+    j.erase("target_names");
+  return j;
+}
+
+Status save_correspondence_map(const CorrespondenceMap& m, const std::string& path) {
+  const std::string text = correspondence_map_json(m).dump(2) + "\n";
+  return write_file_atomic(path, [&](std::FILE* f) -> Status {
+    return std::fwrite(text.data(), 1, text.size(), f) == text.size()
+               ? Status::Ok()
+               : IoError(path + ": write failed");
+  });
+}
+
+}  // namespace rigcast

@@ -1,0 +1,75 @@
+// A character's correspondence map: which point of the character's neutral surface each marker
+// drives, where the source neutral pose comes from, and the warp and solver settings. Plain JSON
+// for a person (or the Blender add-on) to review and edit; fields rigcast does not know are kept
+// on a round trip.
+//
+// {
+//   "format": "rigcast-map", "version": 1,
+//   "mesh": "Head",                  // mesh name (or index) the markers sit on
+//   "mesh_unit_mm": 10,              // millimetres per mesh unit (reports are in mm)
+//   "markers": [                     // one per marker, in solve order
+//     {"name": "Chin", "vertex": 1234},              // a vertex (counted across primitives)
+//     {"name": "Lip", "triangle": 77, "barycentric": [0.2, 0.3, 0.5]}  // or a surface point
+//   ],
+//   "neutral": {"take": "neutral.c3d", "frame": 0},  // relative to the map's folder
+//          or {"positions": {"Chin": [x, y, z], ...}} // mm
+//   "stabilize": ["ForeHead_M", ...],  // optional: remove head motion onto the neutral frame
+//   "rbf": {"kernel": "linear", "shape": 0, "lambda": 0},  // linear|cubic|gaussian|multiquadric
+//   "solver": {"type": "blendshape", "targets": ["jawOpen", ...], "l2": 0, "l1": 0,
+//              "smoothing": 0, "bounds": {"jawOpen": [0, 1]}, "fixed": {"eyeBlink_L": 0}},
+//   "target_names": {"jawOpen": "AK_25_JawOpen"}      // optional remapping: map name -> mesh name
+// }
+#pragma once
+
+#include <Eigen/Core>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rigcast/io/status.h"
+
+namespace rigcast {
+
+struct MarkerCorrespondence {
+  std::string name;
+  int vertex = -1;    // >= 0: a vertex of the mesh
+  int triangle = -1;  // >= 0: a triangle of the mesh, with barycentric weights
+  Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
+};
+
+struct CorrespondenceMap {
+  std::string mesh;  // name, or a decimal index
+  double mesh_unit_mm = 1.0;
+  std::vector<MarkerCorrespondence> markers;
+  std::string neutral_take;  // as written (relative to the map's folder)
+  int neutral_frame = 0;
+  std::map<std::string, Eigen::Vector3d> neutral_positions;  // mm, when given inline
+  std::vector<std::string> stabilize;
+  std::string rbf_kernel = "linear";
+  double rbf_shape = 0, rbf_lambda = 0;
+  std::string solver_type = "blendshape";
+  std::vector<std::string> solver_targets;  // empty = every target of the mesh
+  double l2 = 0, l1 = 0, smoothing = 0;
+  std::map<std::string, std::pair<double, double>> bounds;
+  std::map<std::string, double> fixed;
+  std::map<std::string, std::string> target_names;  // map name -> mesh target name
+  nlohmann::json document;  // the file as read: unknown fields survive a save
+  std::string file;         // where it was read from (for relative paths and messages)
+
+  // The mesh target name for a name used in the map (after target_names remapping).
+  std::string mesh_target(const std::string& name) const;
+  // neutral_take resolved against the map's folder.
+  std::string neutral_take_path() const;
+};
+
+// Errors name the file and the field: "map.json: markers[3].vertex: expected an integer >= 0".
+Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
+                                                     const std::string& file);
+Expected<CorrespondenceMap> load_correspondence_map(const std::string& path);
+// The document with every modelled field updated from `map`; written atomically.
+nlohmann::json correspondence_map_json(const CorrespondenceMap& map);
+Status save_correspondence_map(const CorrespondenceMap& map, const std::string& path);
+
+}  // namespace rigcast

@@ -1,0 +1,62 @@
+// `rigcast retarget`: marker takes (or PCA parameter files) onto one character through its
+// correspondence map, written as an animated glTF with one animation per clip.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rigcast/io/character.h"
+#include "rigcast/io/marker_take.h"
+#include "rigcast/io/status.h"
+#include "rigcast/io/take_read_options.h"
+#include "rigcast/pca/stabilize.h"
+#include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/retarget/rbf_warp.h"
+#include "rigcast/retarget/rig_solver.h"
+
+namespace rigcast {
+
+struct RetargetOptions {
+  std::string character;
+  std::string neutral;  // OBJ-folder characters: the neutral shape's file name
+  std::string map;
+  std::vector<std::string> takes;   // marker takes, one clip each (named after the file stem)
+  std::vector<std::string> params;  // or PCA parameter files (with basis + speaker)
+  std::string basis, speaker;
+  bool static_only = false;
+  std::string solver;  // overrides the map's solver type when set
+  std::string out;     // .glb or .gltf
+  std::string report;  // optional JSON report
+  TakeReadOptions read;
+};
+
+// A character bound to a map: the RBF warp from source neutral markers to the mesh points and
+// the chosen solver, prepared once and reused for every clip.
+struct RetargetRig {
+  // Held by pointer: the binding and the solver point at them, and the rig is moved around.
+  std::shared_ptr<const Character> character;
+  std::shared_ptr<const CorrespondenceMap> map;
+  RigBinding binding;
+  std::unique_ptr<RigSolver> solver;
+  RbfWarp warp;                       // source neutral markers (mm) -> mesh points
+  Eigen::Matrix3Xd source_neutral;    // 3 x N, mm: the markers' neutral positions
+  Eigen::Matrix3Xd stable_reference;  // 3 x S, mm: the neutral frame's stable markers
+  std::vector<std::string> stable;    // markers clips are stabilised on (empty = none)
+};
+
+// Loads the character and map and binds them (solver_type empty = the map's). With
+// `head_space` (a PCA basis's stabilisation), the neutral take is brought into the basis's head
+// space and clips are taken to be there already (reconstructed from parameters).
+Expected<RetargetRig> retarget_rig(const std::string& character, const std::string& neutral,
+                                   const std::string& map, const std::string& solver_type,
+                                   const StabilizeSettings* head_space = nullptr);
+
+// One clip: the take's map markers, stabilised onto the neutral frame when the map says so,
+// warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps.
+Status retarget_clip(const RetargetRig& rig, const MarkerTake& take, const std::string& name,
+                     AnimationClip& clip, ClipReport& report);
+
+Status retarget(const RetargetOptions& options, std::vector<std::string>* log);
+
+}  // namespace rigcast

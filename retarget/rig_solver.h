@@ -1,0 +1,66 @@
+// The one interface where rig types truly vary. A RigSolver is bound once to a character and
+// its correspondence map (precomputing whatever it can), then turns clips of warped marker
+// positions into animation channels. Solvers are listed in an explicit registry.
+//
+// Adding a solver: write retarget/<type>_rig_solver.cpp with a factory
+//   Expected<std::unique_ptr<RigSolver>> make_<type>_rig_solver(const RigBinding&);
+// declare it in rig_solver.cpp and add one line {"<type>", "...", &make_<type>_rig_solver} to
+// the registry there. Maps choose a solver with "solver": {"type": "<type>"}, the CLI with
+// --solver.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rigcast/io/animation_clip.h"
+#include "rigcast/io/character.h"
+#include "rigcast/io/status.h"
+#include "rigcast/retarget/correspondence_map.h"
+
+namespace rigcast {
+
+// What a solver binds to; the character and map outlive the solver.
+struct RigBinding {
+  const Character* character = nullptr;
+  const CorrespondenceMap* map = nullptr;
+  int mesh = -1;            // the map's mesh in the character
+  Eigen::Matrix3Xd points;  // 3 x N, mesh space: the markers' neutral points on that mesh
+};
+
+struct ClipReport {
+  std::string name;
+  int frames = 0;
+  double fit_rmse_mm = 0;    // RMS distance at the correspondence points, mm
+  double max_error_mm = 0;   // the largest such distance, mm
+  double jitter = 0;         // mean |second difference| of the solved channels
+  double solve_seconds = 0;  // the solve alone, no I/O
+};
+
+class RigSolver {
+ public:
+  virtual ~RigSolver() = default;
+  virtual const char* type() const = 0;
+  // targets: 3N x T, mesh space of the bound mesh, the warped markers of one clip (NaN =
+  // missing). Fills clip's channels (name, rate and frames are set by the caller).
+  virtual Status solve(const Eigen::MatrixXd& targets, AnimationClip& clip,
+                       ClipReport& report) const = 0;
+};
+
+using RigSolverFactory = Expected<std::unique_ptr<RigSolver>> (*)(const RigBinding&);
+
+struct RigSolverEntry {
+  const char* type;
+  const char* description;
+  RigSolverFactory make;
+};
+
+// Every solver rigcast has, in a fixed order.
+const std::vector<RigSolverEntry>& rig_solver_registry();
+
+// The solver of `type` bound to `binding`; an error lists the types there are.
+Expected<std::unique_ptr<RigSolver>> make_rig_solver(const std::string& type,
+                                                     const RigBinding& binding);
+
+}  // namespace rigcast
