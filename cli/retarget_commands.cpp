@@ -21,7 +21,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   auto rt = std::make_shared<RetargetOptions>();
   CLI::App* cmd = app.add_subcommand(
       "retarget", "Drive a character's rig with marker takes or PCA parameters; write glTF");
-  cmd->add_option("--character", rt->character, "Character: .glb/.gltf, .fbx/.dae/.obj, or a folder of OBJ shapes")
+  cmd->add_option("--character", rt->character,
+                  "Character: .glb/.gltf, .fbx/.dae/.obj, or a folder of OBJ shapes")
       ->required();
   cmd->add_option("--neutral", rt->neutral, "OBJ folder: the neutral shape's file name");
   cmd->add_option("--map", rt->map, "Correspondence map (rigcast map init writes one)")->required();
@@ -51,7 +52,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--character", mi->second.character, "Character file or OBJ folder")->required();
   cmd->add_option("--neutral", mi->second.neutral, "OBJ folder: the neutral shape's file name");
-  cmd->add_option("--mesh", mi->second.mesh, "Mesh the markers sit on (default: most morph targets)");
+  cmd->add_option("--mesh", mi->second.mesh,
+                  "Mesh the markers sit on (default: most morph targets)");
   cmd->add_option("--landmark", mi->first, "MARKER=VERTEX (at least 3)")->required();
   cmd->add_option("--stabilize", mi->second.stabilize, "Stable markers to record in the map")
       ->delimiter(',');

@@ -48,8 +48,8 @@ int run_character_info(const InfoOptions& o) {
               c->format.c_str(), c->nodes.size(), c->skins.size(), c->animations.size());
   for (const auto& m : c->meshes)
     std::printf("  mesh '%s': %lld vertices, %lld triangles, %zu morph targets\n", m.name.c_str(),
-                static_cast<long long>(m.neutral.cols()), static_cast<long long>(m.triangles.cols()),
-                m.targets.size());
+                static_cast<long long>(m.neutral.cols()),
+                static_cast<long long>(m.triangles.cols()), m.targets.size());
   return 0;
 }
 

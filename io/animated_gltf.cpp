@@ -1,9 +1,9 @@
 #include "rigcast/io/animated_gltf.h"
 
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <cstring>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "rigcast/io/atomic_file.h"
@@ -104,8 +104,8 @@ Eigen::Matrix3Xd vertex_normals(const CharacterMesh& mesh) {
   Eigen::Matrix3Xd n = Eigen::Matrix3Xd::Zero(3, mesh.neutral.cols());
   for (Eigen::Index f = 0; f < mesh.triangles.cols(); ++f) {
     const int a = mesh.triangles(0, f), b = mesh.triangles(1, f), c = mesh.triangles(2, f);
-    const Eigen::Vector3d fn =
-        (mesh.neutral.col(b) - mesh.neutral.col(a)).cross(mesh.neutral.col(c) - mesh.neutral.col(a));
+    const Eigen::Vector3d fn = (mesh.neutral.col(b) - mesh.neutral.col(a))
+                                   .cross(mesh.neutral.col(c) - mesh.neutral.col(a));
     n.col(a) += fn, n.col(b) += fn, n.col(c) += fn;
   }
   for (Eigen::Index v = 0; v < n.cols(); ++v) {
@@ -200,7 +200,8 @@ Expected<tinygltf::Model> model_from_character(const Character& c) {
     s.skeleton = cs.skeleton;
     std::vector<float> ibm(16 * cs.joints.size());
     for (size_t j = 0; j < cs.joints.size(); ++j) {
-      const Eigen::Matrix4d ib = j < cs.inverse_bind.size() ? cs.inverse_bind[j] : Eigen::Matrix4d::Identity();
+      const Eigen::Matrix4d ib =
+          j < cs.inverse_bind.size() ? cs.inverse_bind[j] : Eigen::Matrix4d::Identity();
       for (int k = 0; k < 16; ++k) ibm[16 * j + k] = static_cast<float>(ib.data()[k]);
     }
     s.inverseBindMatrices = bw.floats(ibm.data(), cs.joints.size(), TINYGLTF_TYPE_MAT4, 16, false);
@@ -233,8 +234,8 @@ int target_node(const tinygltf::Model& m, const Character& c, int node, bool con
   return node;
 }
 
-bool keep_image(const std::string*, const std::string*, const tinygltf::Image*, bool,
-                std::string*, void*) {
+bool keep_image(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*,
+                void*) {
   return false;  // never re-encode: images keep their bytes (bufferView) or their uri
 }
 
@@ -290,8 +291,8 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
     std::vector<float> times(static_cast<size_t>(clip.frames));
     for (int t = 0; t < clip.frames; ++t) times[t] = static_cast<float>(t / clip.rate_hz);
     const int input = bw.floats(times.data(), times.size(), TINYGLTF_TYPE_SCALAR, 1, true);
-    auto add = [&](int node, const std::string& path_name, const Eigen::MatrixXd& values,
-                   int type, int components) -> Status {
+    auto add = [&](int node, const std::string& path_name, const Eigen::MatrixXd& values, int type,
+                   int components) -> Status {
       const int gnode = target_node(m, c, node, converted);
       if (gnode < 0 || gnode >= static_cast<int>(m.nodes.size()))
         return InvalidInput(path + ": clip '" + clip.name + "': node " + std::to_string(node) +
@@ -354,8 +355,9 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
     }));
   }
   return write_file_atomic(path, [&](std::FILE* f) -> Status {
-    return std::fwrite(doc.data(), 1, doc.size(), f) == doc.size() ? Status::Ok()
-                                                                   : IoError(path + ": write failed");
+    return std::fwrite(doc.data(), 1, doc.size(), f) == doc.size()
+               ? Status::Ok()
+               : IoError(path + ": write failed");
   });
 }
 

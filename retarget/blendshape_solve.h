@@ -41,8 +41,9 @@ struct BlendshapeSolverSettings {
                                  // unless `fixed` gives them a value.
   Eigen::VectorXd fixed;         // K or empty: a finite entry holds that target at the value,
                                  // NaN = solved. A target with lower == upper is fixed too.
-  // s > 0 only: the clip solve stops when the RMS of the gradient on the free weights,
-  // divided by tau, is below `tolerance` and the active set no longer changes.
+  // s > 0 only: the clip solve stops when the active set no longer changes after an inner solve
+  // in which the RMS (over targets x frames) of half the objective's gradient on the free
+  // weights, divided by tau, fell below `tolerance`.
   double tolerance = 1e-11;
   int max_iterations = 50;  // active-set iterations over the clip (s > 0)
 };

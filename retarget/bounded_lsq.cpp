@@ -99,8 +99,9 @@ void face_solve(const BoundedLsqOperator& op, int nj, const double* lo, const do
   if (nj) {
     for (int r = 0; r < nj; ++r)
       for (int j = 0; j < f; ++j) ws.UF(r, j) = op.Dt(ws.fre(j), ws.rows(r));
-    ws.HFF.topLeftCorner(f, f).template triangularView<Eigen::Lower>() -=
-        ws.UF.topLeftCorner(nj, f).transpose() * ws.UF.topLeftCorner(nj, f);
+    // Lower triangle only, by hand: a product into a triangular view may need a temporary.
+    for (int j = 0; j < f; ++j)
+      for (int l = 0; l <= j; ++l) ws.HFF(j, l) -= ws.UF.col(j).head(nj).dot(ws.UF.col(l).head(nj));
   }
   cholesky(ws.HFF, f);  // a principal block of the SPD Ht
   cholesky_solve(ws.HFF, f, ws.rhs.data());

@@ -106,7 +106,7 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
   rs.shape = m.rbf_shape;
   rs.lambda = m.rbf_lambda;
   auto warp = rbf_fit(rig.source_neutral, *q, rs);
-  if (!warp.ok()) return InvalidInput(m.file + ": rbf: " + warp.status().message());
+  if (!warp.ok()) return InvalidInput(m.file + ": " + warp.status().message());
   rig.warp = std::move(*warp);
   rig.binding.character = rig.character.get();
   rig.binding.map = rig.map.get();

@@ -16,6 +16,9 @@ foreach(module io pca retarget cli)
     RIGCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RIGCAST_EXE="$<TARGET_FILE:rigcast>"
     RIGCAST_VERSION_STRING="${PROJECT_VERSION}")
+  if(module STREQUAL "retarget" OR module STREQUAL "io")
+    target_link_libraries(rigcast_${module}_tests PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
+  endif()
   add_dependencies(rigcast_${module}_tests rigcast)
   gtest_discover_tests(rigcast_${module}_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 600)

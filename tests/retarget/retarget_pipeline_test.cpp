@@ -1,0 +1,355 @@
+// rigcast retarget end to end: motion made by the rig itself comes back as the weights that made
+// it, with and without gaps; outputs are deterministic; maps round-trip.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "retarget_test_util.h"
+#include "rigcast/io/character_io.h"
+#include "rigcast/io/take_io.h"
+#include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/retarget/map_init.h"
+#include "rigcast/retarget/retarget_command.h"
+#include "rigcast/retarget/surface_points.h"
+
+namespace rigcast {
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// Known weights in [0, 1] (some exactly at the bounds) over `frames`.
+Eigen::MatrixXd known_weights(int k, int frames, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 2 * M_PI);
+  Eigen::MatrixXd w(k, frames);
+  std::vector<double> phase(k), speed(k);
+  for (int i = 0; i < k; ++i) phase[i] = u(rng), speed[i] = 0.02 + 0.01 * i;
+  for (int t = 0; t < frames; ++t)
+    for (int i = 0; i < k; ++i)
+      w(i, t) = std::clamp(0.5 + 0.7 * std::sin(speed[i] * t + phase[i]), 0.0, 1.0);
+  return w;
+}
+
+// A map whose neutral markers are the mesh points in mm (mesh in cm): the RBF is then an exact
+// scaling, so the solve sees the rig's own motion.
+CorrespondenceMap identity_map(const Eigen::Matrix3Xd& mesh_neutral, const std::vector<int>& verts,
+                               double mm_per_unit) {
+  CorrespondenceMap m;
+  m.mesh_unit_mm = mm_per_unit;
+  for (size_t i = 0; i < verts.size(); ++i) {
+    MarkerCorrespondence c;
+    c.name = "M" + std::to_string(i);
+    c.vertex = verts[i];
+    m.markers.push_back(c);
+    m.neutral_positions[c.name] = mm_per_unit * mesh_neutral.col(verts[i]);
+  }
+  return m;
+}
+
+MarkerTake rig_motion(const CharacterMesh& mesh, const CorrespondenceMap& map,
+                      const Eigen::MatrixXd& w, const std::vector<int>& targets) {
+  std::vector<std::string> names;
+  for (const auto& c : map.markers) names.push_back(c.name);
+  MarkerTake take = make_empty_take(names, static_cast<int>(w.cols()));
+  take.rate_hz = 100;
+  auto q = surface_points(mesh, map);
+  const Eigen::MatrixXd d = surface_deltas(mesh, map);
+  for (Eigen::Index t = 0; t < w.cols(); ++t) {
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(q->data(), q->size());
+    for (size_t j = 0; j < targets.size(); ++j) x += d.col(targets[j]) * w(j, t);
+    take.positions.col(t) = map.mesh_unit_mm * x;
+  }
+  update_validity(take);
+  return take;
+}
+
+class Retarget : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::filesystem::create_directories(dir.file("face"));
+    face = test::write_sheet_face(dir.file("face"));
+  }
+  test::TempDir dir;
+  test::SheetFace face;
+};
+
+TEST_F(Retarget, RigMotionSolvesBackToItsWeights) {
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_EQ(c->meshes[0].targets.size(), 4u);
+  std::vector<int> verts;
+  for (int v = 0; v < 144; v += 7) verts.push_back(v);  // 21 markers
+  CorrespondenceMap map = identity_map(c->meshes[0].neutral, verts, 10.0);
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  // Targets are sorted by name in an OBJ folder; weights follow that order.
+  std::vector<int> order(4);
+  for (int k = 0; k < 4; ++k) order[k] = k;
+  const Eigen::MatrixXd w = known_weights(4, 300, 5);
+  MarkerTake take = rig_motion(c->meshes[0], map, w, order);
+  ASSERT_TRUE(write_take(take, dir.file("clip.c3d")).ok());
+  // The same clip with 20% of the markers missing in every third frame.
+  std::mt19937 rng(9);
+  for (int t = 0; t < take.frame_count(); t += 3)
+    for (int m = 0; m < take.marker_count(); ++m)
+      if (rng() % 5 == 0) set_missing(take, m, t);
+  ASSERT_TRUE(write_take(take, dir.file("gappy.c3d")).ok());
+
+  RetargetOptions o;
+  o.character = dir.file("face");
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("clip.c3d"), dir.file("gappy.c3d")};
+  o.out = dir.file("out.glb");
+  o.report = dir.file("report.json");
+  Status s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const Eigen::MatrixXd exact = test::read_weights(o.out, "clip");
+  const Eigen::MatrixXd gappy = test::read_weights(o.out, "gappy");
+  ASSERT_EQ(exact.rows(), 4);
+  ASSERT_EQ(exact.cols(), 300);
+  // C3D stores float32 mm: the recovered weights carry that rounding only.
+  EXPECT_LT((exact - w).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_LT((gappy - w).cwiseAbs().maxCoeff(), 0.02);
+  const auto report = nlohmann::json::parse(slurp(o.report));
+  ASSERT_EQ(report["clips"].size(), 2u);
+  EXPECT_EQ(report["clips"][0]["name"], "clip");
+  EXPECT_EQ(report["clips"][0]["frames"], 300);
+  EXPECT_LT(report["clips"][0]["fit_rmse_mm"].get<double>(), 1e-3);
+  EXPECT_GE(report["clips"][0]["solve_seconds"].get<double>(), 0.0);
+}
+
+TEST_F(Retarget, OutputIsDeterministicAndGltfHasItsBin) {
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok());
+  CorrespondenceMap map =
+      identity_map(c->meshes[0].neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
+  map.smoothing = 0.5;
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  const MarkerTake take = rig_motion(c->meshes[0], map, known_weights(4, 120, 1), {0, 1, 2, 3});
+  ASSERT_TRUE(write_take(take, dir.file("clip.trc")).ok());
+  RetargetOptions o;
+  o.character = dir.file("face");
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("clip.trc")};
+  o.out = dir.file("a.glb");
+  Status s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  o.out = dir.file("b.glb");
+  ASSERT_TRUE(retarget(o, nullptr).ok());
+  EXPECT_EQ(slurp(dir.file("a.glb")), slurp(dir.file("b.glb")));
+  o.out = dir.file("c.gltf");
+  ASSERT_TRUE(retarget(o, nullptr).ok());
+  EXPECT_TRUE(std::filesystem::exists(dir.file("c.bin")));
+  EXPECT_EQ(test::read_weights(dir.file("c.gltf"), "clip"),
+            test::read_weights(dir.file("a.glb"), "clip"));
+  std::vector<double> times;
+  test::read_weights(dir.file("a.glb"), "clip", &times);
+  ASSERT_EQ(times.size(), 120u);
+  EXPECT_FLOAT_EQ(times[1], 0.01f);
+  EXPECT_FLOAT_EQ(times[119], 1.19f);
+}
+
+TEST_F(Retarget, BadInputsFailWithClearMessages) {
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok());
+  CorrespondenceMap map = identity_map(c->meshes[0].neutral, {0, 20, 40, 60, 80, 100}, 10.0);
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  MarkerTake other = make_empty_take({"Q"}, 5);
+  other.rate_hz = 100;
+  other.positions.setOnes();
+  update_validity(other);
+  ASSERT_TRUE(write_take(other, dir.file("other.c3d")).ok());
+  RetargetOptions o;
+  o.character = dir.file("face");
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("other.c3d")};
+  o.out = dir.file("x.glb");
+  Status s = retarget(o, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
+  EXPECT_NE(s.message().find("M0"), std::string::npos) << s.message();
+  EXPECT_FALSE(std::filesystem::exists(o.out));
+  map.markers[2].vertex = 100000;
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("bad_vertex.json")).ok());
+  o.map = dir.file("bad_vertex.json");
+  s = retarget(o, nullptr);
+  EXPECT_NE(s.message().find("markers[2]"), std::string::npos) << s.message();
+  o.map = dir.file("map.json");
+  o.solver = "nonsense";
+  s = retarget(o, nullptr);
+  EXPECT_NE(s.message().find("blendshape"), std::string::npos) << s.message();
+}
+
+TEST(CorrespondenceMap, RoundTripKeepsUnknownFields) {
+  const std::string text = R"({
+    "format": "rigcast-map", "version": 1, "mesh": "Head", "mesh_unit_mm": 10,
+    "comment": "made by hand", "blender": {"object": "Face"},
+    "markers": [{"name": "A", "vertex": 3, "color": "red"},
+                {"name": "B", "triangle": 2, "barycentric": [0.25, 0.25, 0.5]}],
+    "neutral": {"take": "n.c3d", "frame": 4},
+    "solver": {"type": "blendshape", "l2": 0.5, "extra": true}})";
+  auto m = parse_correspondence_map(text, "/x/map.json");
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->mesh_unit_mm, 10);
+  EXPECT_EQ(m->markers[1].barycentric, Eigen::Vector3d(0.25, 0.25, 0.5));
+  EXPECT_EQ(m->neutral_take_path(), "/x/n.c3d");
+  EXPECT_EQ(m->l2, 0.5);
+  m->markers[0].vertex = 7;
+  const nlohmann::json j = correspondence_map_json(*m);
+  EXPECT_EQ(j["comment"], "made by hand");
+  EXPECT_EQ(j["blender"]["object"], "Face");
+  EXPECT_EQ(j["markers"][0]["color"], "red");
+  EXPECT_EQ(j["markers"][0]["vertex"], 7);
+  EXPECT_EQ(j["solver"]["extra"], true);
+  auto again = parse_correspondence_map(j.dump(), "/x/map.json");
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(correspondence_map_json(*again), j);
+}
+
+TEST(CorrespondenceMap, ErrorsNameTheField) {
+  const std::string head = R"({"format": "rigcast-map", "version": 1, )";
+  struct Case {
+    std::string body, field;
+  } cases[] = {
+      {R"("markers": [], "neutral": {"take": "n.c3d"}})", "markers"},
+      {R"("markers": [{"name": "A", "vertex": -1}], "neutral": {"take": "n.c3d"}})",
+       "markers[0].vertex"},
+      {R"("markers": [{"name": "A", "triangle": 1, "barycentric": [1, 1, 1]}], "neutral": {"take": "n"}})",
+       "markers[0].barycentric"},
+      {R"("markers": [{"name": "A", "vertex": 1}, {"name": "A", "vertex": 2}], "neutral": {"take": "n"}})",
+       "markers[1].name"},
+      {R"("markers": [{"name": "A", "vertex": 1}]})", "neutral"},
+      {R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"positions": {}}})",
+       "neutral.positions.A"},
+      {R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"take": "n"}, "rbf": {"kernel": "x"}})",
+       "rbf.kernel"},
+      {R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"take": "n"}, "solver": {"l2": -1}})",
+       "solver.l2"},
+  };
+  for (const auto& c : cases) {
+    auto m = parse_correspondence_map(head + c.body, "m.json");
+    ASSERT_FALSE(m.ok()) << c.body;
+    EXPECT_NE(m.status().message().find("m.json: " + c.field + ":"), std::string::npos)
+        << m.status().message();
+  }
+  EXPECT_FALSE(parse_correspondence_map("{", "m.json").ok());
+  EXPECT_FALSE(parse_correspondence_map(R"({"format": "other"})", "m.json").ok());
+}
+
+TEST(MapInit, SimilarityFitRecoversAKnownTransform) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0, 50);
+  Eigen::Matrix3Xd p(3, 6);
+  for (int i = 0; i < 6; ++i) p.col(i) << g(rng), g(rng), g(rng);
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(10, -4, 2);
+  const Eigen::Matrix3Xd q = (0.01 * r * p).colwise() + t;
+  auto f = similarity_fit(p, q);
+  ASSERT_TRUE(f.ok());
+  EXPECT_NEAR(f->scale, 0.01, 1e-12);
+  EXPECT_LT((f->rotation - r).norm(), 1e-10);
+  EXPECT_LT((f->translation - t).norm(), 1e-10);
+  EXPECT_LT(f->rms, 1e-10);
+  EXPECT_FALSE(similarity_fit(p.leftCols(2), q.leftCols(2)).ok());
+}
+
+TEST_F(Retarget, MapInitSnapsMarkersOntoTheSurface) {
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok());
+  // Markers = 8 vertices, seen in mm from a rotated, shifted frame: map init must find them.
+  const std::vector<int> verts{0, 11, 132, 143, 40, 77, 66, 100};
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  std::vector<std::string> names;
+  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
+  MarkerTake take = make_empty_take(names, 2);
+  take.rate_hz = 60;
+  for (size_t i = 0; i < verts.size(); ++i)
+    for (int f = 0; f < 2; ++f)
+      take.positions.block<3, 1>(3 * i, f) =
+          r * (10.0 * c->meshes[0].neutral.col(verts[i])) + Eigen::Vector3d(100, 200, 300);
+  update_validity(take);
+  ASSERT_TRUE(write_take(take, dir.file("neutral.c3d")).ok());
+  MapInitOptions o;
+  o.markers = dir.file("neutral.c3d");
+  o.character = dir.file("face");
+  o.landmarks = {{"M0", 0}, {"M1", 11}, {"M2", 132}, {"M3", 143}};
+  o.out = dir.file("init.json");
+  Status s = map_init(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  auto m = load_correspondence_map(o.out);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->mesh_unit_mm, 10);
+  EXPECT_EQ(m->neutral_take, "neutral.c3d");
+  ASSERT_EQ(m->markers.size(), verts.size());
+  auto q = surface_points(c->meshes[0], *m);
+  ASSERT_TRUE(q.ok());
+  for (size_t i = 0; i < verts.size(); ++i)
+    EXPECT_LT((q->col(i) - c->meshes[0].neutral.col(verts[i])).norm(), 1e-5) << names[i];
+}
+
+// ---- Conformance on the Rocketbox rig ----
+
+TEST(RetargetConformance, RocketboxRigMotionSolvesBack) {
+  RIGCAST_REQUIRE_SHARED_DATA();
+  test::TempDir dir;
+  const std::string glb = shared + "/rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb";
+  auto c = load_character(glb);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const CharacterMesh& mesh = c->meshes[0];
+  // 33 markers on the face: the vertices that the mouth and brow shapes move most.
+  std::vector<std::string> solved{"AK_25_JawOpen",         "AK_44_MouthSmileLeft",
+                                  "AK_45_MouthSmileRight", "AK_38_MouthPucker",
+                                  "AK_03_BrowInnerUp",     "AK_32_MouthFunnel",
+                                  "AK_30_MouthFrownLeft",  "AK_31_MouthFrownRight"};
+  std::vector<int> idx;
+  for (const auto& n : solved)
+    for (size_t k = 0; k < mesh.targets.size(); ++k)
+      if (mesh.targets[k].name == n) idx.push_back(static_cast<int>(k));
+  ASSERT_EQ(idx.size(), solved.size());
+  std::vector<int> verts;
+  for (int k : idx) {
+    Eigen::VectorXd norms = mesh.targets[k].deltas.colwise().norm();
+    for (int pick = 0; pick < 4; ++pick) {
+      Eigen::Index v;
+      norms.maxCoeff(&v);
+      // Seams duplicate vertices: keep one per position (RBF centres must be distinct).
+      bool seen = false;
+      for (int u : verts) seen |= (mesh.neutral.col(u) - mesh.neutral.col(v)).norm() < 1e-6;
+      if (!seen) verts.push_back(static_cast<int>(v));
+      for (Eigen::Index u = 0; u < norms.size(); ++u)
+        if ((mesh.neutral.col(u) - mesh.neutral.col(v)).norm() < 1e-6) norms(u) = 0;
+    }
+  }
+  CorrespondenceMap map = identity_map(mesh.neutral, verts, 1000.0);
+  map.solver_targets = solved;
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  const Eigen::MatrixXd w = known_weights(static_cast<int>(idx.size()), 200, 11);
+  ASSERT_TRUE(write_take(rig_motion(mesh, map, w, idx), dir.file("clip.c3d")).ok());
+  RetargetOptions o;
+  o.character = glb;
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("clip.c3d")};
+  o.out = dir.file("out.glb");
+  Status s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const Eigen::MatrixXd got = test::read_weights(o.out, "clip");
+  ASSERT_EQ(got.rows(), static_cast<Eigen::Index>(mesh.targets.size()));
+  double worst = 0, others = 0;
+  for (size_t j = 0; j < idx.size(); ++j)
+    worst = std::max(worst, (got.row(idx[j]) - w.row(j)).cwiseAbs().maxCoeff());
+  for (Eigen::Index k = 0; k < got.rows(); ++k)
+    if (std::find(idx.begin(), idx.end(), k) == idx.end())
+      others = std::max(others, got.row(k).cwiseAbs().maxCoeff());
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_EQ(others, 0.0);  // targets outside the map's list stay at 0
+}
+
+}  // namespace
+}  // namespace rigcast
