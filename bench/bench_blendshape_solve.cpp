@@ -113,5 +113,51 @@ int main(int argc, char** argv) {
   }
   std::printf("  (%d of %d marker samples missing in the masked clip)\n", missing,
               markers * frames);
+
+  // An ill-conditioned facial rig: 175 targets at 33 markers, most near-linear combinations of 20
+  // (plus small noise), l2 = 1e-3, [0, 1] bounds, sparse activations, a 1500-frame noisy clip.
+  {
+    const int kt = 175, basis = 20, kframes = 1500;
+    Eigen::MatrixXd db(3 * markers, kt);
+    for (Eigen::Index i = 0; i < 3 * markers * basis; ++i) db.data()[i] = 3.0 * normal(rng);
+    std::uniform_int_distribution<int> pick(0, basis - 1);
+    for (int k = basis; k < kt; ++k) {
+      db.col(k).setZero();
+      for (int j = 0; j < 3; ++j)
+        db.col(k) += (0.5 + 0.5 * std::abs(normal(rng))) * db.col(pick(rng));
+      for (Eigen::Index i = 0; i < db.rows(); ++i) db(i, k) += 0.03 * normal(rng);
+    }
+    Eigen::MatrixXd wt(kt, kframes);
+    for (int k = 0; k < kt; ++k) {
+      const double f1 = 0.02 + 0.1 * uni(rng), f2 = 0.05 + 0.2 * uni(rng), p = 6.3 * uni(rng);
+      for (int t = 0; t < kframes; ++t)
+        wt(k, t) = std::clamp(
+            -3.0 + 4.0 * (0.5 + 0.35 * std::sin(f1 * t + p) + 0.15 * std::sin(f2 * t)), 0.0, 1.0);
+    }
+    Eigen::MatrixXd yb = (db * wt).colwise() + y0;
+    for (Eigen::Index i = 0; i < yb.size(); ++i) yb.data()[i] += 0.5 * normal(rng);
+    double fps[2] = {0, 0};
+    for (double s : {0.0, 0.1}) {
+      rigcast::BlendshapeSolverSettings st;
+      st.l2 = 1e-3;
+      st.smoothing = s;
+      auto bs = rigcast::blendshape_precomputation(db, y0, st);
+      if (!bs.ok()) return 1;
+      Eigen::MatrixXd w;
+      rigcast::BlendshapeSolveReport rep;
+      std::vector<double> times;
+      for (int rep_i = 0; rep_i < (s > 0 ? 1 : reps); ++rep_i) {
+        if (!rigcast::blendshape_solve(*bs, yb, w, &rep).ok()) return 1;
+        times.push_back(rep.solve_seconds);
+      }
+      fps[s > 0] = kframes / median(times);
+      std::printf(
+          "  rigcast 175 ill-conditioned targets, l2 = 1e-3, s = %.1f: %9.0f frames/s"
+          "  (%d%% at a bound, iterations %d%s)\n",
+          s, fps[s > 0], static_cast<int>(100.0 * rep.active_bounds / w.size()), rep.iterations,
+          rep.converged ? "" : ", NOT converged");
+    }
+    std::printf("      smoothed / independent solve time: %.1fx\n", fps[0] / fps[1]);
+  }
   return 0;
 }

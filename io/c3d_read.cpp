@@ -194,6 +194,12 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
                        std::to_string(available));
     frames = available;
   }
+  // Before any per-point work: a header may claim 65,535 points that the file cannot hold.
+  if (frames == 0)
+    return InvalidInput(file + ": frames: expected at least 1 frame of " + std::to_string(points) +
+                        " points (" + std::to_string(stride) + " bytes each) after offset " +
+                        std::to_string(data_offset) + ", the file has " +
+                        std::to_string(size - data_offset) + " bytes there");
   if (frames > static_cast<uint64_t>(std::numeric_limits<int>::max()))
     return InvalidInput(file + ": frames: expected at most 2^31-1, found " +
                         std::to_string(frames));

@@ -1,5 +1,6 @@
 #include "rigcast/retarget/blendshape_solve.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -89,13 +90,14 @@ Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixX
   return Status::Ok();
 }
 
-// The coupled clip (s > 0). In the eigenbasis of H0 = Df'Df + l2 I = V diag(lambda) V' the
-// smoothing term is the same for every mode, so without bounds and masks the clip Hessian is one
-// tridiagonal matrix per mode (diagonal lambda_k + s c_t, off-diagonal -s; c_t = 2 inside, 1 at
-// the ends). Those are solved exactly (Thomas) and precondition a projected conjugate-gradient
-// solve in z = V'w coordinates that adds the masks (low rank per frame) and keeps the active
-// bounds (w_i = V_i. z, orthonormal rows) fixed. An outer primal-dual active-set loop moves
-// bounds in and out over the whole clip until nothing changes.
+// The coupled clip (s > 0), method used first when Df'Df + l2 is well conditioned (<= 1e3;
+// otherwise BandedClip below goes first and this is its fallback). In the eigenbasis of H0 = Df'Df
+// + l2 I = V diag(lambda) V' the smoothing term is the same for every mode, so without bounds and
+// masks the clip Hessian is one tridiagonal matrix per mode (diagonal lambda_k + s c_t,
+// off-diagonal -s; c_t = 2 inside, 1 at the ends). Those are solved exactly (Thomas) and
+// precondition a projected conjugate-gradient solve in z = V'w coordinates that adds the masks (low
+// rank per frame) and keeps the active bounds (w_i = V_i. z, orthonormal rows) fixed. An outer
+// primal-dual active-set loop moves bounds in and out over the whole clip until nothing changes.
 class ClipSolver {
  public:
   ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), fr_(fr) {
@@ -304,6 +306,237 @@ class ClipSolver {
   std::vector<int> act_off_, act_;
 };
 
+using State = Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>;
+
+// Above this condition number of Df'Df + l2 the clip is solved by BandedClip first (see there).
+constexpr double kBandedConditioning = 1e3;
+
+// The coupled clip (s > 0), primary method: a primal-dual active-set iteration over the whole clip
+// in which every face problem (active weights held at their bounds) is solved exactly. In the free
+// weights the clip Hessian is block tridiagonal in time: frame t's block is the masked, bounded
+// Df'Df + l2 + c_t s restricted to its free set F_t, and the coupling of frames t and t+1 is -s
+// on the targets free in both. One block Cholesky (block Thomas) over time solves it in
+// O(sum_t |F_t|^3), independent of the conditioning of D'D + l2, which is what defeats iterative
+// methods on real rigs (many nearly collinear targets, small l2, many active bounds: there the
+// eigenbasis preconditioner of ClipSolver stopped matching and a 175-target clip hit the outer
+// iteration cap and then ~2400 Gauss-Seidel sweeps, 125-160 s). Costs: ~1.2 |F_t|^3 flops per
+// frame and per outer iteration, sum_t |F_t|^2 doubles of factor storage; the outer iteration
+// converges monotonically in practice (~10-25 on such rigs); a cycling safeguard moves only the
+// worst violations once their number stops falling. Finite: if the active set still moves after
+// max_iterations, ClipSolver and then Gauss-Seidel take over from the warm start.
+class BandedClip {
+ public:
+  BandedClip(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), fr_(fr) {
+    kf_ = bs.solved_count();
+    t_ = fr.y.cols();
+    s_ = bs.s;
+    g_.noalias() = bs.op[0].Dt * fr.y;  // missing samples have zero residual: g leaves them out
+    g_.colwise() -= bs.h;
+  }
+
+  // w, state: the warm start (per-frame solution) in, the solution out. Returns the iterations;
+  // `converged` false if the active set still moved after max_iterations (w then unchanged).
+  int solve(Eigen::MatrixXd& w, State& state, bool& converged) {
+    const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
+    const double w_tol = 1e-9;
+    Eigen::MatrixXd x(kf_, t_), grad(kf_, t_);
+    int best = std::numeric_limits<int>::max(), stall = 0, limit = std::numeric_limits<int>::max();
+    std::vector<std::pair<double, int64_t>> cand;
+    converged = false;
+    int it = 0;
+    for (; it < bs_.settings.max_iterations; ++it) {
+      if (!face_solve(state, x)) return it + 1;
+      gradient(x, grad);
+      cand.clear();
+      for (Eigen::Index t = 0; t < t_; ++t)
+        for (int i = 0; i < kf_; ++i) {
+          const int8_t st = state(i, t);
+          const double d = bs_.op[0].H(i, i);
+          double v = 0;
+          if (st) {
+            const double mu = grad(i, t);
+            if (st < 0 ? mu < -grad_tol : mu > grad_tol) v = std::abs(mu);
+          } else if (x(i, t) < bs_.lo(i) - w_tol) {
+            v = (bs_.lo(i) - x(i, t)) * d;
+          } else if (x(i, t) > bs_.hi(i) + w_tol) {
+            v = (x(i, t) - bs_.hi(i)) * d;
+          }
+          if (v > 0) cand.push_back({v, t * kf_ + i});
+        }
+      const int n = static_cast<int>(cand.size());
+      if (n == 0) {
+        converged = true;
+        break;
+      }
+      // Safeguard against cycling: when the number of violations stops falling, move only the
+      // worst ones (halving the number each time), which makes the iteration ever more cautious.
+      if (n < best) {
+        best = n, stall = 0;
+      } else if (++stall >= 2) {
+        limit = std::max(1, std::min(limit, best) / 2), stall = 0;
+      }
+      if (n > limit) {
+        std::nth_element(cand.begin(), cand.begin() + limit, cand.end(),
+                         [](const auto& a, const auto& b) { return a.first > b.first; });
+        cand.resize(limit);
+      }
+      for (const auto& [v, idx] : cand) {
+        const Eigen::Index t = idx / kf_;
+        const int i = static_cast<int>(idx % kf_);
+        int8_t& st = state(i, t);
+        st = st ? 0 : x(i, t) < bs_.lo(i) ? -1 : 1;
+      }
+    }
+    if (converged)
+      for (Eigen::Index t = 0; t < t_; ++t)
+        for (int i = 0; i < kf_; ++i)
+          w(i, t) = state(i, t) < 0   ? bs_.lo(i)
+                    : state(i, t) > 0 ? bs_.hi(i)
+                                      : std::clamp(x(i, t), bs_.lo(i), bs_.hi(i));
+    return it + 1;
+  }
+
+ private:
+  double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
+  double bound(const State& state, int i, Eigen::Index t) const {
+    return state(i, t) < 0 ? bs_.lo(i) : state(i, t) > 0 ? bs_.hi(i) : 0.0;
+  }
+
+  // out = Htilde x - g (half the objective's gradient), all frames.
+  void gradient(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
+    out.noalias() = bs_.op[0].H * x;
+    out -= g_;
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      out.col(t) += s_ * coupling(t) * x.col(t);
+      if (t > 0) out.col(t) -= s_ * x.col(t - 1);
+      if (t + 1 < t_) out.col(t) -= s_ * x.col(t + 1);
+      for (int m : fr_.of(t))
+        for (int c = 0; c < 3; ++c) {
+          const auto u = bs_.op[0].Dt.col(3 * m + c);
+          out.col(t) -= u.dot(x.col(t)) * u;
+        }
+    }
+  }
+
+  // x: the minimiser on the face of `state` (active entries at their bounds). False if a block is
+  // not positive definite (cannot happen for an SPD clip Hessian).
+  bool face_solve(const State& state, Eigen::MatrixXd& x) {
+    const Eigen::MatrixXd& H = bs_.op[0].H;
+    const Eigen::MatrixXd& Dt = bs_.op[0].Dt;
+    // x := the bound part; rhs = -(gradient at the bound part), restricted to F_t below.
+    for (Eigen::Index t = 0; t < t_; ++t)
+      for (int i = 0; i < kf_; ++i) x(i, t) = bound(state, i, t);
+    gradient(x, rhs_);
+    free_off_.assign(t_ + 1, 0);
+    free_.clear();
+    l_off_.assign(t_ + 1, 0);
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      for (int i = 0; i < kf_; ++i)
+        if (!state(i, t)) free_.push_back(i);
+      free_off_[t + 1] = static_cast<int>(free_.size());
+      const int64_t f = free_off_[t + 1] - free_off_[t];
+      l_off_[t + 1] = l_off_[t] + f * f;
+    }
+    l_.resize(static_cast<size_t>(l_off_[t_]));
+    u_.resize(free_.size());
+    std::vector<int> cp, cc;  // positions of the targets free in t-1 and t, in F_{t-1} and F_t
+    Eigen::MatrixXd z, gz;
+    Eigen::VectorXd zu;
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      const int* ft = free_.data() + free_off_[t];
+      const int f = free_off_[t + 1] - free_off_[t];
+      if (f == 0) continue;
+      Eigen::Map<Eigen::MatrixXd> S(l_.data() + l_off_[t], f, f);
+      Eigen::Map<Eigen::VectorXd> u(u_.data() + free_off_[t], f);
+      const double diag = s_ * coupling(t);
+      for (int j = 0; j < f; ++j) {
+        for (int l = j; l < f; ++l) S(l, j) = H(ft[l], ft[j]);
+        S(j, j) += diag;
+        u(j) = -rhs_(ft[j], t);
+      }
+      const auto miss = fr_.of(t);
+      if (!miss.empty()) {
+        uf_.resize(3 * static_cast<Eigen::Index>(miss.size()), f);
+        for (size_t m = 0; m < miss.size(); ++m)
+          for (int c = 0; c < 3; ++c)
+            for (int j = 0; j < f; ++j) uf_(3 * m + c, j) = Dt(ft[j], 3 * miss[m] + c);
+        S.selfadjointView<Eigen::Lower>().rankUpdate(uf_.transpose(), -1.0);
+      }
+      const int fp = t > 0 ? free_off_[t] - free_off_[t - 1] : 0;
+      if (fp > 0) {
+        const int* fq = free_.data() + free_off_[t - 1];
+        cp.clear();
+        cc.clear();
+        for (int a = 0, b = 0; a < fp && b < f;) {
+          if (fq[a] == ft[b])
+            cp.push_back(a++), cc.push_back(b++);
+          else if (fq[a] < ft[b])
+            ++a;
+          else
+            ++b;
+        }
+        const int nc = static_cast<int>(cp.size());
+        if (nc) {
+          Eigen::Map<const Eigen::MatrixXd> Lp(l_.data() + l_off_[t - 1], fp, fp);
+          Eigen::Map<const Eigen::VectorXd> up(u_.data() + free_off_[t - 1], fp);
+          // Z = L_{t-1}^-1 E (E: the common targets' unit columns): P' S_{t-1}^-1 P = Z'Z.
+          // Column c is zero above row cp[c] and so is its solution: solve in column groups on
+          // the trailing triangle only (a third of the flops of one full solve).
+          z.setZero(fp, nc);
+          for (int c = 0; c < nc; ++c) z(cp[c], c) = 1.0;
+          for (int c0 = 0; c0 < nc; c0 += 16) {
+            const int c1 = std::min(nc, c0 + 16), r0 = cp[c0];
+            Lp.bottomRightCorner(fp - r0, fp - r0)
+                .triangularView<Eigen::Lower>()
+                .solveInPlace(z.block(r0, c0, fp - r0, c1 - c0));
+          }
+          gz.setZero(nc, nc);
+          gz.selfadjointView<Eigen::Lower>().rankUpdate(z.transpose(), s_ * s_);
+          zu.noalias() = z.transpose() * up;
+          for (int c = 0; c < nc; ++c) {
+            for (int e = c; e < nc; ++e) {
+              const int r0 = std::max(cc[c], cc[e]), c0 = std::min(cc[c], cc[e]);
+              S(r0, c0) -= gz(e, c);
+            }
+            u(cc[c]) += s_ * zu(c);
+          }
+        }
+      }
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
+      if (llt.info() != Eigen::Success) return false;
+      S.triangularView<Eigen::Lower>().solveInPlace(u);  // u = L^-1 d
+    }
+    // Back substitution: x_t = L_t^-T (u_t + s L_t^-1 P x_{t+1}).
+    Eigen::VectorXd v;
+    for (Eigen::Index t = t_ - 1; t >= 0; --t) {
+      const int* ft = free_.data() + free_off_[t];
+      const int f = free_off_[t + 1] - free_off_[t];
+      if (f == 0) continue;
+      Eigen::Map<const Eigen::MatrixXd> L(l_.data() + l_off_[t], f, f);
+      v = Eigen::Map<const Eigen::VectorXd>(u_.data() + free_off_[t], f);
+      if (t + 1 < t_) {
+        Eigen::VectorXd e(f);
+        for (int j = 0; j < f; ++j) e(j) = state(ft[j], t + 1) ? 0.0 : x(ft[j], t + 1);
+        L.triangularView<Eigen::Lower>().solveInPlace(e);
+        v += s_ * e;
+      }
+      L.transpose().triangularView<Eigen::Upper>().solveInPlace(v);
+      for (int j = 0; j < f; ++j) x(ft[j], t) = v(j);
+    }
+    return true;
+  }
+
+  const BlendshapeSolver& bs_;
+  const Frames& fr_;
+  int kf_ = 0;
+  Eigen::Index t_ = 0;
+  double s_ = 0;
+  Eigen::MatrixXd g_, rhs_, uf_;
+  std::vector<int> free_, free_off_;
+  std::vector<int64_t> l_off_;
+  std::vector<double> l_, u_;
+};
+
 // Projected block Gauss-Seidel over frames (exact per-frame minimisation): monotone and globally
 // convergent, but slow for weakly determined modes. Only used should the clip active-set loop
 // fail to settle.
@@ -470,8 +703,20 @@ Status blendshape_solve(const BlendshapeSolver& bs, const Eigen::MatrixXd& targe
     Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
     RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, rep.iterations));
     if (bs.s > 0 && frames > 1) {
-      ClipSolver clip(bs, fr);
-      rep.iterations = clip.solve(w, state, rep);
+      // Well-conditioned H0: the eigenbasis-preconditioned CG is cheapest. Ill-conditioned (or
+      // should CG fail to settle): the exact banded face solves. Gauss-Seidel is the last resort.
+      const bool banded_first = bs.lambda.maxCoeff() > kBandedConditioning * bs.lambda.minCoeff();
+      rep.iterations = 0;
+      for (int pass = 0; pass < 2; ++pass) {
+        if (banded_first == (pass == 0)) {
+          BandedClip banded(bs, fr);
+          rep.iterations += banded.solve(w, state, rep.converged);
+        } else {
+          ClipSolver clip(bs, fr);
+          rep.iterations += clip.solve(w, state, rep);
+        }
+        if (rep.converged) break;
+      }
       if (!rep.converged) gauss_seidel(bs, fr, w, state, rep);
     }
     weights.colwise() = bs.fixed_value;

@@ -28,4 +28,17 @@ echo "== rigcast pca fit / project / reconstruct (k = 33, as the paper chose)"
 "$rigcast" pca reconstruct --basis "$out/basis.json" --params "$out/cheeks_k33.f32" \
   --mean-from "$here/animface_cheeks.c3d" --out "$out/cheeks_k33.c3d"
 "$rigcast" info "$out/cheeks_k33.c3d" | head -3
-echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html)"
+# Retargeting: both captured takes, and the k = 33 reconstruction, onto the bundled character.
+echo "== rigcast retarget: captured takes onto the Rocketbox character (animated glTF)"
+"$rigcast" info "$here/characters/rocketbox_male_08.glb"
+"$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
+  --map "$here/characters/rocketbox_male_08.map.json" \
+  --markers "$here/animface_cheeks.c3d" --markers "$here/animface_eyebrows.c3d" \
+  --out "$out/rocketbox_male_08_animated.glb" --report "$out/retarget_report.json"
+echo "== rigcast retarget: PCA parameters (k = 33) onto the same character"
+"$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
+  --map "$here/characters/rocketbox_male_08.map.json" \
+  --params "$out/cheeks_k33.f32" --basis "$out/basis.json" --speaker cheeks \
+  --out "$out/rocketbox_male_08_from_pca.glb"
+echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html; the .glb files play in"
+echo "   any glTF viewer or Blender)"

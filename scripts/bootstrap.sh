@@ -14,7 +14,8 @@ pkgs=(cmake make g++ git pkg-config
       libeigen3-dev libtinygltf-dev libassimp-dev libopenmesh-dev libmeshoptimizer-dev
       libgtest-dev googletest libcli11-dev nlohmann-json3-dev libtbb-dev
       python3 python3-numpy python3-scipy librsvg2-bin)
-[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev)
+# The test suite checks outputs with real clients: Blender 3.4 and the Khronos glTF validator.
+[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev blender)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -24,6 +25,20 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The Khronos glTF validator from the npm registry (pinned), into build/tools/.
+if [ "$mode" = test ]; then
+  if ! command -v npm >/dev/null 2>&1; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq && apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+  fi
+  if [ ! -d build/tools/node_modules/gltf-validator ]; then
+    echo "== installing gltf-validator (npm) into build/tools"
+    mkdir -p build/tools
+    npm install --prefix build/tools --no-audit --no-fund --loglevel=error \
+      gltf-validator@2.0.0-dev.3.10 >/dev/null
+  fi
 fi
 
 # ---- build ----
@@ -41,8 +56,8 @@ fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
 echo "== fuzz smoke: ${fuzz_seconds} s per reader (build-fuzz/)"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv
-for name in c3d trc csv; do
+cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv fuzz_gltf
+for name in c3d trc csv gltf; do
   work=build-fuzz/corpus-$name
   rm -rf "$work"; mkdir -p "$work"
   if ! build-fuzz/fuzz/fuzz_$name -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \

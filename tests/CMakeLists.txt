@@ -15,7 +15,8 @@ foreach(module io pca retarget cli)
     RIGCAST_SHARED_DATA_DEFAULT="${RIGCAST_SHARED_DATA}"
     RIGCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RIGCAST_EXE="$<TARGET_FILE:rigcast>"
-    RIGCAST_VERSION_STRING="${PROJECT_VERSION}")
+    RIGCAST_VERSION_STRING="${PROJECT_VERSION}"
+    RIGCAST_TOOLS_DIR="${PROJECT_BINARY_DIR}/tools")
   if(module STREQUAL "retarget" OR module STREQUAL "io")
     target_link_libraries(rigcast_${module}_tests PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
   endif()

@@ -339,6 +339,57 @@ TEST(BlendshapeSolve, KktHoldsOnTheFullSizeRig) {
   }
 }
 
+// A rig like real facial ones: 175 targets at 33 markers, most of them near-linear combinations
+// of a few (plus small noise), so D'D + l2 has a condition number of ~1e5 and, with [0, 1]
+// bounds, thousands of weights at a bound. Regression for a 125 s smoothed solve (s = 0: 0.2 s).
+Rig collinear_rig(int markers, int targets, int basis, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  std::uniform_int_distribution<int> pick(0, basis - 1);
+  Rig r = random_rig(markers, basis, seed + 1);
+  Eigen::MatrixXd d(3 * markers, targets);
+  d.leftCols(basis) = r.D;
+  for (int k = basis; k < targets; ++k) {
+    d.col(k).setZero();
+    for (int j = 0; j < 3; ++j) d.col(k) += (0.5 + 0.5 * std::abs(n(rng))) * r.D.col(pick(rng));
+    for (Eigen::Index i = 0; i < d.rows(); ++i) d(i, k) += 0.03 * n(rng);
+  }
+  r.D = d;
+  return r;
+}
+
+TEST(BlendshapeSolve, KktHoldsOnAnIllConditionedRigWithManyTargets) {
+  const int targets = 175, frames = 1500;
+  const Rig rig = collinear_rig(33, targets, 20, 40);
+  // Sparse activations, as in facial motion: about three quarters of the weights at 0.
+  const Eigen::MatrixXd truth = smooth_weights(targets, frames, 41, -3.0, 1.0);
+  Eigen::MatrixXd y = motion(rig, truth);
+  add_noise(y, 0.5, 42);
+  drop_markers(y, 2, 7, 43);
+  const double tau = tau_of(rig);
+  double seconds[2] = {0, 0};
+  for (double s : {0.0, 0.1}) {
+    BlendshapeSolverSettings st;
+    st.l2 = 1e-3;
+    st.smoothing = s;
+    BlendshapeSolver bs = precompute(rig, st);
+    BlendshapeSolveReport rep;
+    const Eigen::MatrixXd w = solve(bs, y, &rep);
+    int at_bounds = 0;
+    const double v = kkt_violation(objective_gradient(rig, y, w, st.l2 * tau, 0, s * tau), w, 0, 1,
+                                   tau, &at_bounds);
+    seconds[s > 0] = rep.solve_seconds;
+    std::cout << "K = 175, s = " << s << ": KKT violation " << v << ", " << at_bounds
+              << " at bounds, condition " << bs.lambda.maxCoeff() / bs.lambda.minCoeff()
+              << ", iterations " << rep.iterations << " (inner " << rep.inner_iterations
+              << "), solve " << rep.solve_seconds << " s\n";
+    EXPECT_LT(v, 1e-6);
+    EXPECT_TRUE(rep.converged);
+    EXPECT_GT(at_bounds, frames);  // bounds are active
+  }
+  std::cout << "K = 175: smoothed / independent solve time " << seconds[1] / seconds[0] << "\n";
+}
+
 TEST(BlendshapeSolve, SmoothingReducesJitterAndIsSymmetricInTime) {
   const Rig rig = random_rig(33, 52, 40);
   const Eigen::MatrixXd truth = smooth_weights(52, 500, 41);

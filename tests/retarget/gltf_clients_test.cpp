@@ -1,0 +1,274 @@
+// Real clients read what rigcast writes: the Khronos glTF validator (0 errors, no warning the
+// input character does not already have), Blender 3.4's importer (one action per clip, a
+// shape-key F-curve per driven target with one key per frame, values equal to the written
+// weights) and Assimp (the same morph animation).
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <assimp/Importer.hpp>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "retarget_test_util.h"
+#include "rigcast/io/take_io.h"
+#include "rigcast/retarget/map_init.h"
+#include "rigcast/retarget/retarget_command.h"
+
+namespace rigcast {
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+int run(const std::string& cmd) {
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string validator_dir() { return std::string(RIGCAST_TOOLS_DIR) + "/node_modules"; }
+
+bool have_validator() {
+  return std::filesystem::exists(validator_dir() + "/gltf-validator") &&
+         run("command -v node >/dev/null 2>&1") == 0;
+}
+bool have_blender() { return run("command -v blender >/dev/null 2>&1") == 0; }
+
+// In CI the tools must be there (the test command installs them); elsewhere say what is missing.
+#define RIGCAST_REQUIRE_TOOL(present, what)                                          \
+  do {                                                                               \
+    if (!(present)) {                                                                \
+      if (std::getenv("CI")) FAIL() << what << " missing in CI";                     \
+      GTEST_SKIP() << "skipped: " << what                                            \
+                   << " not installed (bash scripts/bootstrap.sh test installs it)"; \
+    }                                                                                \
+  } while (0)
+
+struct Validation {
+  int errors = -1, warnings = -1;
+  std::set<std::string> warning_codes;
+};
+
+Validation validate(const std::string& file, const test::TempDir& dir) {
+  const std::string out = dir.file("validation.json");
+  const std::string cmd = "NODE_PATH='" + validator_dir() + "' node '" + RIGCAST_SOURCE_DIR +
+                          "/tests/tools/gltf_validate.js' '" + file + "' > '" + out + "'";
+  EXPECT_EQ(run(cmd), 0) << cmd;
+  Validation v;
+  const auto j = nlohmann::json::parse(slurp(out), nullptr, false);
+  if (j.is_discarded()) return v;
+  v.errors = j.value("errors", -1);
+  v.warnings = j.value("warnings", -1);
+  for (const auto& m : j["messages"])
+    if (m["severity"] == 1) v.warning_codes.insert(m["code"].get<std::string>());
+  return v;
+}
+
+nlohmann::json blender_import(const std::string& file, const test::TempDir& dir) {
+  const std::string out = dir.file("blender.json");
+  const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python '" +
+                          std::string(RIGCAST_SOURCE_DIR) +
+                          "/tests/tools/blender_gltf_dump.py' -- '" + file + "' '" + out + "' > '" +
+                          dir.file("blender.log") + "' 2>&1";
+  EXPECT_EQ(run(cmd), 0) << slurp(dir.file("blender.log"));
+  return nlohmann::json::parse(slurp(out), nullptr, false);
+}
+
+// Retargets `takes` onto `character` with a map made by map init from `landmarks`.
+std::string retarget_with_landmarks(const test::TempDir& dir, const std::string& character,
+                                    const std::vector<std::string>& takes,
+                                    const std::vector<std::pair<std::string, int>>& landmarks,
+                                    const std::string& out_name, double smoothing) {
+  MapInitOptions mi;
+  mi.markers = takes[0];
+  mi.character = character;
+  mi.landmarks = landmarks;
+  mi.stabilize = {"ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"};
+  mi.drop = "Leye_.*|Reye_.*";
+  mi.out = dir.file(out_name + ".map.json");
+  Status s = map_init(mi, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+  auto map = load_correspondence_map(mi.out);
+  EXPECT_TRUE(map.ok());
+  map->smoothing = smoothing;
+  EXPECT_TRUE(save_correspondence_map(*map, mi.out).ok());
+  RetargetOptions o;
+  o.character = character;
+  o.map = mi.out;
+  o.takes = takes;
+  o.out = dir.file(out_name);
+  o.report = dir.file(out_name + ".report.json");
+  s = retarget(o, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return o.out;
+}
+
+// Blender: one action per clip, one F-curve per target with a key per frame, values = weights.
+void expect_blender_matches(const std::string& file, const std::vector<std::string>& clips,
+                            const test::TempDir& dir) {
+  const nlohmann::json b = blender_import(file, dir);
+  ASSERT_FALSE(b.is_discarded());
+  ASSERT_EQ(b["actions"].size(), clips.size()) << b["actions"].dump().substr(0, 300);
+  for (const std::string& clip : clips) {
+    const Eigen::MatrixXd w = test::read_weights(file, clip);
+    const nlohmann::json* action = nullptr;
+    for (const auto& a : b["actions"])
+      if (a["name"].get<std::string>().rfind(clip, 0) == 0) action = &a;
+    ASSERT_NE(action, nullptr) << clip;
+    ASSERT_EQ((*action)["fcurves"].size(), static_cast<size_t>(w.rows())) << clip;
+    double worst = 0;
+    for (size_t k = 0; k < (*action)["fcurves"].size(); ++k) {
+      const auto& fc = (*action)["fcurves"][k];
+      EXPECT_NE(fc["data_path"].get<std::string>().find("key_blocks"), std::string::npos);
+      ASSERT_EQ(fc["keys"].size(), static_cast<size_t>(w.cols())) << clip << " curve " << k;
+      for (size_t t = 0; t < fc["keys"].size(); ++t)
+        worst = std::max(worst, std::abs(fc["keys"][t][1].get<double>() - w(k, t)));
+    }
+    EXPECT_LT(worst, 1e-4) << clip;
+  }
+}
+
+void expect_assimp_matches(const std::string& file, const std::vector<std::string>& clips) {
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile(file, 0);
+  ASSERT_NE(scene, nullptr) << importer.GetErrorString();
+  ASSERT_EQ(scene->mNumAnimations, clips.size());
+  for (unsigned a = 0; a < scene->mNumAnimations; ++a) {
+    const aiAnimation* anim = scene->mAnimations[a];
+    const std::string name = anim->mName.C_Str();
+    ASSERT_TRUE(std::find(clips.begin(), clips.end(), name) != clips.end()) << name;
+    ASSERT_GE(anim->mNumMorphMeshChannels, 1u) << name;
+    const Eigen::MatrixXd w = test::read_weights(file, name);
+    const aiMeshMorphAnim* ch = anim->mMorphMeshChannels[0];
+    ASSERT_EQ(ch->mNumKeys, static_cast<unsigned>(w.cols())) << name;
+    double worst = 0;
+    for (unsigned t = 0; t < ch->mNumKeys; ++t) {
+      const aiMeshMorphKey& key = ch->mKeys[t];
+      for (unsigned v = 0; v < key.mNumValuesAndWeights; ++v)
+        worst = std::max(worst, std::abs(key.mWeights[v] - w(key.mValues[v], t)));
+    }
+    EXPECT_LT(worst, 1e-6) << name;
+  }
+}
+
+TEST(GltfClients, SyntheticFaceWithTwoClips) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.file("face"));
+  const test::SheetFace face = test::write_sheet_face(dir.file("face"));
+  CorrespondenceMap map;
+  map.mesh_unit_mm = 10;
+  for (int v : {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}) {
+    MarkerCorrespondence c;
+    c.name = "M" + std::to_string(v);
+    c.vertex = v;
+    map.markers.push_back(c);
+    map.neutral_positions[c.name] = 10 * face.neutral.col(v);
+  }
+  map.smoothing = 0.2;
+  ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  for (const char* clip : {"line_a", "line_b"}) {
+    std::vector<std::string> names;
+    for (const auto& c : map.markers) names.push_back(c.name);
+    MarkerTake take = make_empty_take(names, clip[5] == 'a' ? 90 : 40);
+    take.rate_hz = clip[5] == 'a' ? 100 : 30;
+    for (int t = 0; t < take.frame_count(); ++t)
+      for (size_t i = 0; i < map.markers.size(); ++i) {
+        const int v = map.markers[i].vertex;
+        Eigen::Vector3d p = face.neutral.col(v);
+        for (int k = 0; k < 4; ++k)
+          p += (0.5 + 0.5 * std::sin(0.1 * t + k)) * face.deltas[k].col(v);
+        take.positions.block<3, 1>(3 * i, t) = 10 * p;
+      }
+    update_validity(take);
+    ASSERT_TRUE(write_take(take, dir.file(std::string(clip) + ".c3d")).ok());
+  }
+  RetargetOptions o;
+  o.character = dir.file("face");
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("line_a.c3d"), dir.file("line_b.c3d")};
+  o.out = dir.file("face.glb");
+  ASSERT_TRUE(retarget(o, nullptr).ok());
+  expect_assimp_matches(o.out, {"line_a", "line_b"});
+  RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
+  const Validation v = validate(o.out, dir);
+  EXPECT_EQ(v.errors, 0);
+  EXPECT_EQ(v.warnings, 0) << testing::PrintToString(v.warning_codes);
+  RIGCAST_REQUIRE_TOOL(have_blender(), "Blender");
+  expect_blender_matches(o.out, {"line_a", "line_b"}, dir);
+}
+
+struct RealCharacter {
+  const char* name;
+  const char* path;  // under shared data
+  std::vector<std::pair<std::string, int>> landmarks;
+  const char* out;
+};
+
+class GltfClientsReal : public ::testing::TestWithParam<RealCharacter> {};
+
+TEST_P(GltfClientsReal, CheeksTakeOntoRealCharacters) {
+  RIGCAST_REQUIRE_SHARED_DATA();
+  test::TempDir dir;
+  const RealCharacter& rc = GetParam();
+  const std::string character = shared + "/" + rc.path;
+  const std::string take = shared + "/mocap/animface/CheeksMoCap.trc";
+  const std::string out =
+      retarget_with_landmarks(dir, character, {take}, rc.landmarks, rc.out, 0.1);
+  ASSERT_TRUE(std::filesystem::exists(out));
+  const auto report = nlohmann::json::parse(slurp(out + ".report.json"));
+  const double fit = report["clips"][0]["fit_rmse_mm"].get<double>();
+  std::cout << rc.name << ": fit RMSE " << fit << " mm, max "
+            << report["clips"][0]["max_error_mm"].get<double>() << " mm\n";
+  // Another actor's face on this rig: a few mm, not tens.
+  EXPECT_GT(fit, 0.0);
+  EXPECT_LT(fit, 10.0);
+  expect_assimp_matches(out, {"CheeksMoCap"});
+  RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
+  const Validation v = validate(out, dir);
+  EXPECT_EQ(v.errors, 0);
+  std::set<std::string> allowed;
+  const std::string ext = std::filesystem::path(character).extension().string();
+  if (ext == ".glb" || ext == ".gltf") allowed = validate(character, dir).warning_codes;
+  for (const auto& code : v.warning_codes)
+    EXPECT_TRUE(allowed.count(code)) << "new validator warning " << code;
+  RIGCAST_REQUIRE_TOOL(have_blender(), "Blender");
+  expect_blender_matches(out, {"CheeksMoCap"}, dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Rigs, GltfClientsReal,
+    ::testing::Values(RealCharacter{"RocketboxMaleGlb",
+                                    "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
+                                    {{"ForeHead_M", 4241},
+                                     {"Chin", 3441},
+                                     {"Mouth_Lend", 3720},
+                                     {"Mouth_Rend", 3362},
+                                     {"NoseHead", 3425}},
+                                    "male.glb"},
+                      RealCharacter{"RocketboxFemaleFbx",
+                                    "rigs/rocketbox/Female_Adult_01_facial.fbx",
+                                    {{"NoseHead", 3107},
+                                     {"ForeHead_M", 3066},
+                                     {"Chin", 2384},
+                                     {"Mouth_Lend", 3024},
+                                     {"Mouth_Rend", 3519}},
+                                    "female.glb"},
+                      RealCharacter{"IctFaceKitObjFolder",
+                                    "rigs/ict-facekit",
+                                    {{"NoseHead", 4841},
+                                     {"ForeHead_M", 975},
+                                     {"Chin", 1819},
+                                     {"Mouth_Lend", 6331},
+                                     {"Mouth_Rend", 5826}},
+                                    "ict.gltf"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+}  // namespace
+}  // namespace rigcast
