@@ -4,6 +4,7 @@ file(GLOB fuzzers CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp")
 foreach(src ${fuzzers})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE rigcast::retarget rigcast::pca rigcast::io)
+  # Every parser fuzzed so far lives in io; linking only it keeps the sanitizer build short.
+  target_link_libraries(${name} PRIVATE rigcast::io)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endforeach()

@@ -234,6 +234,25 @@ int target_node(const tinygltf::Model& m, const Character& c, int node, bool con
   return node;
 }
 
+// An ostream straight into a FILE*: tinygltf writes the GLB into the temporary file without an
+// in-memory copy of the whole document.
+class FileStreamBuf final : public std::streambuf {
+ public:
+  explicit FileStreamBuf(std::FILE* f) : f_(f) {}
+
+ protected:
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    return static_cast<std::streamsize>(std::fwrite(s, 1, static_cast<size_t>(n), f_));
+  }
+  int_type overflow(int_type c) override {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    return std::fputc(c, f_) == EOF ? traits_type::eof() : c;
+  }
+
+ private:
+  std::FILE* f_;
+};
+
 bool keep_image(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*,
                 void*) {
   return false;  // never re-encode: images keep their bytes (bufferView) or their uri
@@ -335,25 +354,31 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
   if (!binary) bin.swap(m.buffers[0].data);  // goes to the .bin; the JSON is patched below
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(&keep_image, nullptr);
-  std::ostringstream os;
-  const bool ok = writer.WriteGltfSceneToStream(&m, os, !binary, binary);
-  if (!ok) return Internal(path + ": tinygltf could not serialise the document");
-  std::string doc = os.str();
-  if (!binary) {
-    // tinygltf's stream writer embeds buffers as data URIs; point buffer 0 at the .bin instead.
-    nlohmann::json j = nlohmann::json::parse(doc, nullptr, false);
-    if (j.is_discarded() || !j.contains("buffers"))
-      return Internal(path + ": tinygltf wrote an unreadable document");
-    const std::string bin_name = out.stem().string() + ".bin";
-    j["buffers"][0] = {{"byteLength", bin.size()}, {"uri", bin_name}};
-    doc = j.dump(2) + "\n";
-    const std::string bin_path = (out.parent_path() / bin_name).string();
-    RIGCAST_RETURN_IF_ERROR(write_file_atomic(bin_path, [&](std::FILE* f) -> Status {
-      return std::fwrite(bin.data(), 1, bin.size(), f) == bin.size()
-                 ? Status::Ok()
-                 : IoError(bin_path + ": write failed");
-    }));
+  if (binary) {
+    return write_file_atomic(path, [&](std::FILE* f) -> Status {
+      FileStreamBuf buf(f);
+      std::ostream os(&buf);
+      if (!writer.WriteGltfSceneToStream(&m, os, false, true) || !os.good())
+        return IoError(path + ": writing the GLB failed");
+      return Status::Ok();
+    });
   }
+  std::ostringstream os;
+  if (!writer.WriteGltfSceneToStream(&m, os, true, false))
+    return Internal(path + ": tinygltf could not serialise the document");
+  // tinygltf's stream writer embeds buffers as data URIs; point buffer 0 at the .bin instead.
+  nlohmann::json j = nlohmann::json::parse(os.str(), nullptr, false);
+  if (j.is_discarded() || !j.contains("buffers"))
+    return Internal(path + ": tinygltf wrote an unreadable document");
+  const std::string bin_name = out.stem().string() + ".bin";
+  j["buffers"][0] = {{"byteLength", bin.size()}, {"uri", bin_name}};
+  const std::string doc = j.dump(2) + "\n";
+  const std::string bin_path = (out.parent_path() / bin_name).string();
+  RIGCAST_RETURN_IF_ERROR(write_file_atomic(bin_path, [&](std::FILE* f) -> Status {
+    return std::fwrite(bin.data(), 1, bin.size(), f) == bin.size()
+               ? Status::Ok()
+               : IoError(bin_path + ": write failed");
+  }));
   return write_file_atomic(path, [&](std::FILE* f) -> Status {
     return std::fwrite(doc.data(), 1, doc.size(), f) == doc.size()
                ? Status::Ok()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <map>
 
 namespace rigcast {
@@ -43,6 +44,14 @@ std::optional<double> C3dParameters::number(const std::string& group, const std:
       return static_cast<double>(c3d_f32(d, processor));
   }
   return std::nullopt;
+}
+
+std::optional<uint64_t> C3dParameters::count(const std::string& group, const std::string& name,
+                                             size_t index) const {
+  const auto v = number(group, name, index, /*as_unsigned=*/true);
+  if (!v || !std::isfinite(*v) || *v < 0 || *v >= 4294967296.0 || *v != std::floor(*v))
+    return std::nullopt;
+  return static_cast<uint64_t>(*v);
 }
 
 std::vector<std::string> C3dParameters::strings(const std::string& group,

@@ -31,6 +31,11 @@ struct C3dParameters {
   // Element `index` of a numeric parameter as a double (int16 read signed unless `as_unsigned`).
   std::optional<double> number(const std::string& group, const std::string& name, size_t index = 0,
                                bool as_unsigned = false) const;
+  // Element `index` as a count: int16 read unsigned, or a float (some writers store counts as
+  // floats) when it is finite, whole and in [0, 2^32). nullopt otherwise, so an absurd value
+  // can never reach an integer conversion.
+  std::optional<uint64_t> count(const std::string& group, const std::string& name,
+                                size_t index = 0) const;
   // The strings of a char parameter (trailing blanks and NULs removed).
   std::vector<std::string> strings(const std::string& group, const std::string& name) const;
 };

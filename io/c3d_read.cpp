@@ -69,9 +69,9 @@ void decode_dispatch(C3dProcessor proc, const uint8_t* in, size_t stride, int co
 
 // A 32-bit count split over two unsigned 16-bit words (TRIAL:ACTUAL_*_FIELD).
 std::optional<uint64_t> two_word(const C3dParameters& p, const std::string& name) {
-  auto lo = p.number("TRIAL", name, 0, true), hi = p.number("TRIAL", name, 1, true);
-  if (!lo) return std::nullopt;
-  return static_cast<uint64_t>(*lo) + (hi ? static_cast<uint64_t>(*hi) * 65536 : 0);
+  const auto lo = p.count("TRIAL", name, 0), hi = p.count("TRIAL", name, 1);
+  if (!lo || *lo > 65535 || (hi && *hi > 65535)) return std::nullopt;
+  return *lo + (hi ? *hi * 65536 : 0);
 }
 
 }  // namespace
@@ -120,15 +120,14 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
   const uint64_t header_data_start = c3d_u16(header + 16, proc);
   const double header_rate = c3d_f32(header + 20, proc);
 
-  const auto used = params.number("POINT", "USED", 0, true);
+  const auto used = params.count("POINT", "USED");
   const int points = header_points;
   if (points == 0 || (used && *used == 0))
     return InvalidInput(file + ": POINT:USED: expected at least 1 3D point, found 0 (" +
                         (analog_per_frame ? "an analog-only file" : "no point data") + ")");
-  if (used && static_cast<int>(*used) != header_points)
-    warn(warnings, file + ": POINT:USED is " + std::to_string(static_cast<int>(*used)) +
-                       " but the header says " + std::to_string(header_points) +
-                       " points; using the header's layout");
+  if (used && *used != static_cast<uint64_t>(header_points))
+    warn(warnings, file + ": POINT:USED is " + std::to_string(*used) + " but the header says " +
+                       std::to_string(header_points) + " points; using the header's layout");
 
   const double scale = params.number("POINT", "SCALE").value_or(header_scale);
   if (!std::isfinite(scale) || scale == 0)
@@ -142,8 +141,8 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
 
   // The parameter is the authority where it is usable; some writers leave it 0.
   uint64_t data_block = header_data_start;
-  if (auto d = params.number("POINT", "DATA_START", 0, true)) {
-    const auto p = static_cast<uint64_t>(*d);
+  if (auto d = params.count("POINT", "DATA_START")) {
+    const uint64_t p = *d;
     if (p > param_block && (p - 1) * kBlock <= size) {
       if (p != header_data_start)
         warn(warnings, file + ": POINT:DATA_START (" + std::to_string(p) +
@@ -172,15 +171,14 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
   uint64_t frames = header_last >= header_first ? header_last - header_first + 1 : 0;
   const auto actual_start = two_word(params, "ACTUAL_START_FIELD");
   const auto actual_end = two_word(params, "ACTUAL_END_FIELD");
-  const auto long_frames = params.number("POINT", "LONG_FRAMES");
+  const auto long_frames = params.count("POINT", "LONG_FRAMES");
   if (actual_start && actual_end && *actual_end >= *actual_start) {
     first = *actual_start;
     frames = *actual_end - *actual_start + 1;
-  } else if (long_frames && std::isfinite(*long_frames) && *long_frames > frames) {
-    frames = static_cast<uint64_t>(*long_frames);
-  } else if (auto pf = params.number("POINT", "FRAMES", 0, true);
-             pf && static_cast<uint64_t>(*pf) != frames) {
-    warn(warnings, file + ": POINT:FRAMES (" + std::to_string(static_cast<uint64_t>(*pf)) +
+  } else if (long_frames && *long_frames > frames) {
+    frames = *long_frames;
+  } else if (auto pf = params.count("POINT", "FRAMES"); pf && *pf != frames) {
+    warn(warnings, file + ": POINT:FRAMES (" + std::to_string(*pf) +
                        ") differs from the header's frame range (" + std::to_string(frames) +
                        "); using the header");
   }

@@ -27,9 +27,9 @@ struct CharacterNode {
 
 struct CharacterSkin {
   std::string name;
-  std::vector<int> joints;                  // node indices
+  std::vector<int> joints;                    // node indices
   std::vector<Eigen::Matrix4d> inverse_bind;  // one per joint (identity when the file has none)
-  int skeleton = -1;                        // node index or -1
+  int skeleton = -1;                          // node index or -1
 };
 
 struct MorphTarget {

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -294,6 +295,35 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
                           " bytes in all, found " + std::to_string(decoded_total));
     decoded[i].assign(len, 0);
   }
+  // glTF allows byteStride only on views of vertex attributes; gltfpack also compresses other
+  // data (inverse bind matrices, animation samplers) in ATTRIBUTES mode.
+  std::set<uint64_t> vertex_views;
+  {
+    auto accessors_it = doc.find("accessors");
+    auto meshes_it = doc.find("meshes");
+    auto view_of = [&](const json& acc_index) {
+      if (accessors_it == doc.end() || !accessors_it->is_array() || !acc_index.is_number_unsigned())
+        return;
+      const uint64_t a = acc_index.get<uint64_t>();
+      if (a >= accessors_it->size() || !(*accessors_it)[a].is_object()) return;
+      uint64_t v = 0;
+      if (get_count((*accessors_it)[a], "bufferView", &v)) vertex_views.insert(v);
+    };
+    if (meshes_it != doc.end() && meshes_it->is_array())
+      for (const json& mesh : *meshes_it) {
+        if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array())
+          continue;
+        for (const json& prim : mesh["primitives"]) {
+          if (!prim.is_object()) continue;
+          if (prim.contains("attributes") && prim["attributes"].is_object())
+            for (const auto& [name, acc] : prim["attributes"].items()) view_of(acc);
+          if (prim.contains("targets") && prim["targets"].is_array())
+            for (const json& t : prim["targets"])
+              if (t.is_object())
+                for (const auto& [name, acc] : t.items()) view_of(acc);
+        }
+      }
+  }
   for (size_t i = 0; i < views.size(); ++i) {
     json& bv = views[i];
     if (!bv.is_object()) continue;
@@ -406,7 +436,7 @@ Status decode_meshopt(json& doc, const DecodeContext& ctx) {
                           std::to_string(rc) + ")");
     std::memcpy(dst.data() + parent_offset, tmp.data(), n);
     erase_extension(bv, kMeshopt);
-    if (mode == "ATTRIBUTES")
+    if (mode == "ATTRIBUTES" && vertex_views.count(i))
       bv["byteStride"] = stride;
     else
       bv.erase("byteStride");

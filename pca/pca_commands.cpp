@@ -44,6 +44,23 @@ Status check_outputs(const std::vector<std::string>& inputs, const std::string& 
   return Status::Ok();
 }
 
+Expected<Eigen::VectorXd> speaker_mean(const PcaBasis& basis, const std::string& basis_file,
+                                       const std::string& speaker) {
+  const Eigen::VectorXd* m = basis.mean_of(speaker);
+  if (!m)
+    return InvalidInput(basis_file + ": --speaker '" + speaker + "': not a speaker of the basis");
+  return *m;
+}
+
+// The paper's mu_t: the mean over the frames where every marker is present.
+Expected<Eigen::VectorXd> own_mean(const MarkerTake& take, const std::string& file) {
+  auto sc = frame_scatter(take.positions, take.valid);
+  if (!sc.ok()) return InvalidInput(file + ": " + sc.status().message());
+  if (sc->frames_used == 0)
+    return InvalidInput(file + ": expected at least one frame with every marker present");
+  return sc->mean;
+}
+
 std::vector<std::string> corpus_files(const CorpusOptions& c) {
   std::vector<std::string> files;
   for (const auto& s : c.speakers) files.insert(files.end(), s.files.begin(), s.files.end());
@@ -88,19 +105,10 @@ Status pca_project(const PcaProjectOptions& o, std::vector<std::string>* log) {
   std::vector<std::string> warnings;
   auto take = prepared_take(o.markers, basis->stabilization, basis->names, o.read, &warnings);
   if (!take.ok()) return take.status();
-  Eigen::VectorXd mean;
-  if (!o.speaker.empty()) {
-    const Eigen::VectorXd* m = basis->mean_of(o.speaker);
-    if (!m)
-      return InvalidInput(o.basis + ": --speaker '" + o.speaker + "': not a speaker of the basis");
-    mean = *m;
-  } else {
-    auto sc = frame_scatter(take->positions, take->valid);
-    if (!sc.ok()) return InvalidInput(o.markers + ": " + sc.status().message());
-    if (sc->frames_used == 0)
-      return InvalidInput(o.markers + ": expected at least one frame with every marker present");
-    mean = sc->mean;
-  }
+  auto mean_or =
+      o.speaker.empty() ? own_mean(*take, o.markers) : speaker_mean(*basis, o.basis, o.speaker);
+  if (!mean_or.ok()) return mean_or.status();
+  const Eigen::VectorXd mean = *mean_or;
   const Eigen::MatrixXd uk = basis->u.leftCols(k);
   const Eigen::Index n = take->positions.cols();
   Eigen::MatrixXd params(k, n);
@@ -201,29 +209,22 @@ Status pca_reconstruct(const PcaReconstructOptions& o, std::vector<std::string>*
   auto params = read_param_file(o.params, info.columns);
   if (!params.ok()) return params.status();
 
-  Eigen::VectorXd mean;
+  Expected<Eigen::VectorXd> mean = Eigen::VectorXd();
   if (!o.speaker.empty()) {
-    const Eigen::VectorXd* m = basis->mean_of(o.speaker);
-    if (!m)
-      return InvalidInput(o.basis + ": --speaker '" + o.speaker + "': not a speaker of the basis");
-    mean = *m;
+    mean = speaker_mean(*basis, o.basis, o.speaker);
   } else {
-    std::vector<std::string> warnings;
-    auto take = prepared_take(o.mean_from, basis->stabilization, basis->names, o.read, &warnings);
+    auto take = prepared_take(o.mean_from, basis->stabilization, basis->names, o.read, nullptr);
     if (!take.ok()) return take.status();
-    auto sc = frame_scatter(take->positions, take->valid);
-    if (!sc.ok()) return InvalidInput(o.mean_from + ": " + sc.status().message());
-    if (sc->frames_used == 0)
-      return InvalidInput(o.mean_from + ": expected at least one frame with every marker present");
-    mean = sc->mean;
+    mean = own_mean(*take, o.mean_from);
   }
+  if (!mean.ok()) return mean.status();
   const double rate = o.rate_hz > 0 ? o.rate_hz : info.rate_hz;
   MarkerTake take;
   take.names = basis->names;
   take.rate_hz = rate;
   take.first_frame = info.first_frame;
   take.positions = basis->u.leftCols(info.k) * params->topRows(info.k);
-  take.positions.colwise() += mean;
+  take.positions.colwise() += *mean;
   take.valid.setOnes(static_cast<Eigen::Index>(take.names.size()), take.positions.cols());
   take.metadata["source_format"] = "pca";
   if (!(rate > 0) && format_for_extension(o.out) == TakeFormat::kC3d)

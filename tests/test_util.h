@@ -5,7 +5,9 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 namespace rigcast::test {
@@ -15,6 +17,14 @@ inline std::string shared_data() {
   const char* env = std::getenv("RIGCAST_SHARED_DATA");
   std::string dir = env && *env ? env : RIGCAST_SHARED_DATA_DEFAULT;
   return std::filesystem::is_directory(dir) ? dir : std::string();
+}
+
+// The whole file as bytes ("" when it cannot be read).
+inline std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
 }
 
 // A fresh, empty directory under the system temp dir, removed when the object dies.

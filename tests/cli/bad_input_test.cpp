@@ -23,12 +23,7 @@ struct RunResult {
   std::string out, err;
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using test::slurp;
 
 // Runs the rigcast executable with a 20 s limit (exit code 124 means it hung).
 RunResult run_rigcast(const std::string& args, const test::TempDir& dir) {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "character_test_util.h"
 #include "rigcast/io/character_assimp.h"
 #include "rigcast/io/character_gltf.h"
 #include "rigcast/io/character_io.h"
@@ -639,24 +640,6 @@ WorldGeometry world_geometry(const Character& c) {
   return {p.rowwise().minCoeff(), p.rowwise().maxCoeff(), w.linear()};
 }
 
-// Rest-pose skinned positions: sum_k w_k * world(joint_k) * inverse_bind_k * v (glTF ignores the
-// skinned mesh node's own transform).
-Eigen::Matrix3Xd skinned_rest(const Character& c) {
-  const CharacterMesh& m = c.meshes[0];
-  const CharacterSkin& s = c.skins[c.nodes[m.nodes.at(0)].skin];
-  std::vector<Eigen::Matrix4d> joint(s.joints.size());
-  for (size_t j = 0; j < s.joints.size(); ++j)
-    joint[j] = node_world_transform(c, s.joints[j]).matrix() * s.inverse_bind[j];
-  Eigen::Matrix3Xd out(3, m.neutral.cols());
-  for (Eigen::Index v = 0; v < m.neutral.cols(); ++v) {
-    Eigen::Vector4d p = Eigen::Vector4d::Zero();
-    for (int k = 0; k < 4; ++k)
-      p += m.weights(k, v) * (joint[m.joints(k, v)] * m.neutral.col(v).homogeneous());
-    out.col(v) = p.head<3>();
-  }
-  return out;
-}
-
 TEST(CharacterConformance, RocketboxMeshoptGlbMatchesUncompressed) {
   RIGCAST_REQUIRE_SHARED_DATA();
   auto a = load_character(shared + "/rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb");
@@ -689,7 +672,7 @@ TEST(CharacterConformance, RocketboxMeshoptGlbMatchesUncompressed) {
               (ga.lo - gb.lo).cwiseAbs().maxCoeff(), (ga.hi - gb.hi).cwiseAbs().maxCoeff(), step);
   // Skinned, the bind pose is in metres (gltfpack folds the dequantization into the inverse bind
   // matrices); both files agree within a quantization step of 0.11 mm.
-  const Eigen::Matrix3Xd sa = skinned_rest(*a), sb = skinned_rest(*b);
+  const Eigen::Matrix3Xd sa = test::skinned_rest(*a), sb = test::skinned_rest(*b);
   EXPECT_LT((sa.rowwise().maxCoeff() - sb.rowwise().maxCoeff()).cwiseAbs().maxCoeff(), 2e-4);
   EXPECT_LT((sa.rowwise().minCoeff() - sb.rowwise().minCoeff()).cwiseAbs().maxCoeff(), 2e-4);
   EXPECT_NEAR(sa.row(1).maxCoeff(), 1.8248, 1e-4);

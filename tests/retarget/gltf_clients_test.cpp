@@ -13,7 +13,9 @@
 #include <set>
 #include <sstream>
 
+#include "character_test_util.h"
 #include "retarget_test_util.h"
+#include "rigcast/io/character_io.h"
 #include "rigcast/io/take_io.h"
 #include "rigcast/retarget/map_init.h"
 #include "rigcast/retarget/retarget_command.h"
@@ -21,12 +23,7 @@
 namespace rigcast {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using test::slurp;
 
 int run(const std::string& cmd) {
   const int status = std::system(cmd.c_str());
@@ -54,6 +51,7 @@ bool have_blender() { return run("command -v blender >/dev/null 2>&1") == 0; }
 struct Validation {
   int errors = -1, warnings = -1;
   std::set<std::string> warning_codes;
+  std::string error_messages;  // for the failure message
 };
 
 Validation validate(const std::string& file, const test::TempDir& dir) {
@@ -67,7 +65,10 @@ Validation validate(const std::string& file, const test::TempDir& dir) {
   v.errors = j.value("errors", -1);
   v.warnings = j.value("warnings", -1);
   for (const auto& m : j["messages"])
-    if (m["severity"] == 1) v.warning_codes.insert(m["code"].get<std::string>());
+    if (m["severity"] == 1)
+      v.warning_codes.insert(m["code"].get<std::string>());
+    else if (m["severity"] == 0)
+      v.error_messages += m.dump() + "\n";
   return v;
 }
 
@@ -198,7 +199,7 @@ TEST(GltfClients, SyntheticFaceWithTwoClips) {
   expect_assimp_matches(o.out, {"line_a", "line_b"});
   RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
   const Validation v = validate(o.out, dir);
-  EXPECT_EQ(v.errors, 0);
+  EXPECT_EQ(v.errors, 0) << v.error_messages;
   EXPECT_EQ(v.warnings, 0) << testing::PrintToString(v.warning_codes);
   RIGCAST_REQUIRE_TOOL(have_blender(), "Blender");
   expect_blender_matches(o.out, {"line_a", "line_b"}, dir);
@@ -232,7 +233,7 @@ TEST_P(GltfClientsReal, CheeksTakeOntoRealCharacters) {
   expect_assimp_matches(out, {"CheeksMoCap"});
   RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
   const Validation v = validate(out, dir);
-  EXPECT_EQ(v.errors, 0);
+  EXPECT_EQ(v.errors, 0) << v.error_messages;
   std::set<std::string> allowed;
   const std::string ext = std::filesystem::path(character).extension().string();
   if (ext == ".glb" || ext == ".gltf") allowed = validate(character, dir).warning_codes;
@@ -269,6 +270,57 @@ INSTANTIATE_TEST_SUITE_P(
                                      {"Mouth_Rend", 5826}},
                                     "ict.gltf"}),
     [](const auto& info) { return std::string(info.param.name); });
+
+// gltfpack's output (EXT_meshopt_compression + KHR_mesh_quantization, primitives merged,
+// vertices reordered): the landmarks of the uncompressed file are carried over by nearest
+// skinned rest position, and the result must be as good as the uncompressed character's.
+TEST(GltfClientsMeshopt, CheeksTakeOntoTheMeshoptCharacter) {
+  RIGCAST_REQUIRE_SHARED_DATA();
+  test::TempDir dir;
+  const std::string plain = shared + "/rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb";
+  const std::string packed =
+      shared + "/rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.meshopt.glb";
+  auto a = load_character(plain), b = load_character(packed);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const Eigen::Matrix3Xd ra = test::skinned_rest(*a), rb = test::skinned_rest(*b);
+  std::vector<std::pair<std::string, int>> landmarks;
+  for (const auto& [marker, v] : std::vector<std::pair<std::string, int>>{{"ForeHead_M", 4241},
+                                                                          {"Chin", 3441},
+                                                                          {"Mouth_Lend", 3720},
+                                                                          {"Mouth_Rend", 3362},
+                                                                          {"NoseHead", 3425}}) {
+    Eigen::Index nearest;
+    (rb.colwise() - ra.col(v)).colwise().squaredNorm().minCoeff(&nearest);
+    EXPECT_LT((rb.col(nearest) - ra.col(v)).norm(), 1e-3) << marker;  // metres
+    landmarks.emplace_back(marker, static_cast<int>(nearest));
+  }
+  const std::string take = shared + "/mocap/animface/CheeksMoCap.trc";
+  const std::string out =
+      retarget_with_landmarks(dir, packed, {take}, landmarks, "packed.glb", 0.1);
+  const std::string ref = retarget_with_landmarks(dir, plain, {take},
+                                                  {{"ForeHead_M", 4241},
+                                                   {"Chin", 3441},
+                                                   {"Mouth_Lend", 3720},
+                                                   {"Mouth_Rend", 3362},
+                                                   {"NoseHead", 3425}},
+                                                  "plain.glb", 0.1);
+  const double fit = nlohmann::json::parse(slurp(out + ".report.json"))["clips"][0]["fit_rmse_mm"];
+  const double fit_ref =
+      nlohmann::json::parse(slurp(ref + ".report.json"))["clips"][0]["fit_rmse_mm"];
+  std::cout << "meshopt character: fit RMSE " << fit << " (uncompressed " << fit_ref << ")\n";
+  // mesh_unit_mm is a decade guess for quantized units, so compare through the weights instead.
+  const Eigen::MatrixXd wa = test::read_weights(ref, "CheeksMoCap"),
+                        wb = test::read_weights(out, "CheeksMoCap");
+  ASSERT_EQ(wa.rows(), wb.rows());
+  ASSERT_EQ(wa.cols(), wb.cols());
+  const double rms = std::sqrt((wa - wb).squaredNorm() / wa.size());
+  std::cout << "meshopt vs uncompressed weights: RMS difference " << rms << "\n";
+  EXPECT_LT(rms, 0.05);
+  RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
+  const Validation v = validate(out, dir), vin = validate(packed, dir);
+  EXPECT_EQ(v.errors, 0) << v.error_messages;
+  for (const auto& code : v.warning_codes) EXPECT_TRUE(vin.warning_codes.count(code)) << code;
+}
 
 }  // namespace
 }  // namespace rigcast

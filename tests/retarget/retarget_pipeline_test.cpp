@@ -18,12 +18,7 @@
 namespace rigcast {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using test::slurp;
 
 // Known weights in [0, 1] (some exactly at the bounds) over `frames`.
 Eigen::MatrixXd known_weights(int k, int frames, uint32_t seed) {
