@@ -12,18 +12,12 @@
 #include <random>
 #include <vector>
 
+#include "bench_util.h"
 #include "rigcast/retarget/blendshape_solve.h"
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using rigcast::bench::median;
+using rigcast::bench::seconds_since;
 
 }  // namespace
 

@@ -40,7 +40,11 @@
 
 extern char** environ;
 
+#include "bench_util.h"
+
 namespace {
+using rigcast::bench::median;
+using rigcast::bench::seconds_since;
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -48,15 +52,6 @@ using Clock = std::chrono::steady_clock;
 constexpr int kMarkers = 33;
 constexpr int kStable = 4;
 const char* kSpeakers[] = {"dsc", "mpu", "nke"};
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 double peak_rss_mb() {
   rusage ru{};

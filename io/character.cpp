@@ -1,5 +1,6 @@
 #include "rigcast/io/character.h"
 
+#include <Eigen/SVD>
 #include <string>
 #include <vector>
 
@@ -143,6 +144,20 @@ Eigen::Affine3d node_world_transform(const Character& c, int n) {
     world = local * world;
   }
   return world;
+}
+
+void set_local_transform(const Eigen::Matrix4d& mat, CharacterNode* node) {
+  node->translation = mat.block<3, 1>(0, 3);
+  Eigen::Matrix3d lin = mat.block<3, 3>(0, 0);
+  Eigen::Vector3d s(lin.col(0).norm(), lin.col(1).norm(), lin.col(2).norm());
+  if (lin.determinant() < 0) s.x() = -s.x();
+  for (int i = 0; i < 3; ++i)
+    if (s[i] != 0) lin.col(i) /= s[i];
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(lin, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d rot = svd.matrixU() * svd.matrixV().transpose();
+  if (rot.determinant() < 0) rot = Eigen::Matrix3d::Identity();
+  node->rotation = Eigen::Quaterniond(rot).normalized();
+  node->scale = s;
 }
 
 }  // namespace rigcast

@@ -73,6 +73,10 @@ struct Character {
   Status Validate() const;
 };
 
+// Sets the node's translation, rotation and scale from a 4 x 4 local matrix as T * R * S: a
+// negative determinant is carried by scale.x, shear (not representable) is orthonormalised away.
+void set_local_transform(const Eigen::Matrix4d& matrix, CharacterNode* node);
+
 // World (model-space) rest transform of node `n`: the product of the local transforms from the
 // root down.
 Eigen::Affine3d node_world_transform(const Character& c, int n);

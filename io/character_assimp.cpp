@@ -25,20 +25,6 @@ Eigen::Matrix4d to_eigen(const aiMatrix4x4& m) {
   return e;
 }
 
-void decompose(const Eigen::Matrix4d& mat, CharacterNode* node) {
-  node->translation = mat.block<3, 1>(0, 3);
-  Eigen::Matrix3d lin = mat.block<3, 3>(0, 0);
-  Eigen::Vector3d s(lin.col(0).norm(), lin.col(1).norm(), lin.col(2).norm());
-  if (lin.determinant() < 0) s.x() = -s.x();
-  for (int i = 0; i < 3; ++i)
-    if (s[i] != 0) lin.col(i) /= s[i];
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(lin, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d rot = svd.matrixU() * svd.matrixV().transpose();
-  if (rot.determinant() < 0) rot = Eigen::Matrix3d::Identity();
-  node->rotation = Eigen::Quaterniond(rot).normalized();
-  node->scale = s;
-}
-
 struct Influence {
   int joint;
   float weight;
@@ -131,7 +117,7 @@ class Converter {
     CharacterNode node;
     node.name = n->mName.C_Str();
     node.parent = parent;
-    decompose(to_eigen(n->mTransformation), &node);
+    set_local_transform(to_eigen(n->mTransformation), &node);
     if (!node.translation.allFinite() || !node.scale.allFinite() ||
         !node.rotation.coeffs().allFinite()) {
       node.translation.setZero();

@@ -748,18 +748,7 @@ void decompose(const std::vector<double>& m, CharacterNode* node) {
   Eigen::Matrix4d mat;
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 4; ++r) mat(r, c) = m[c * 4 + r];  // glTF matrices are column-major
-  node->translation = mat.block<3, 1>(0, 3);
-  Eigen::Matrix3d lin = mat.block<3, 3>(0, 0);
-  Eigen::Vector3d s(lin.col(0).norm(), lin.col(1).norm(), lin.col(2).norm());
-  if (lin.determinant() < 0) s.x() = -s.x();
-  for (int i = 0; i < 3; ++i)
-    if (s[i] != 0) lin.col(i) /= s[i];
-  // Orthonormalize what remains (shear is not representable in T * R * S).
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(lin, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d rot = svd.matrixU() * svd.matrixV().transpose();
-  if (rot.determinant() < 0) rot = Eigen::Matrix3d::Identity();
-  node->rotation = Eigen::Quaterniond(rot).normalized();
-  node->scale = s;
+  set_local_transform(mat, node);
 }
 
 Status convert_nodes(const tinygltf::Model& m, const std::string& name, Character* c) {
