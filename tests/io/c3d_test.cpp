@@ -61,6 +61,10 @@ struct EncodingCase {
   bool integer;
 };
 
+void PrintTo(const EncodingCase& c, std::ostream* os) {
+  *os << "processor " << static_cast<int>(c.processor) << (c.integer ? " int" : " float");
+}
+
 class C3dEncodingTest : public ::testing::TestWithParam<EncodingCase> {};
 
 TEST_P(C3dEncodingTest, RoundTripsEveryProcessorAndStorage) {
@@ -234,6 +238,8 @@ struct ConformanceCase {
   int frames;
   int64_t first_frame;
 };
+
+void PrintTo(const ConformanceCase& c, std::ostream* os) { *os << c.file; }
 
 class C3dConformanceFiles : public ::testing::TestWithParam<ConformanceCase> {};
 

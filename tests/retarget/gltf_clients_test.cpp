@@ -212,6 +212,9 @@ struct RealCharacter {
   const char* out;
 };
 
+// Test names and logs show the character, not the struct's bytes.
+void PrintTo(const RealCharacter& c, std::ostream* os) { *os << c.name; }
+
 class GltfClientsReal : public ::testing::TestWithParam<RealCharacter> {};
 
 TEST_P(GltfClientsReal, CheeksTakeOntoRealCharacters) {
