@@ -159,6 +159,60 @@ Status pca_project(const PcaProjectOptions& o, std::vector<std::string>* log) {
   return Status::Ok();
 }
 
+Expected<MarkerTake> params_take(const PcaBasis& basis, const std::string& basis_file,
+                                 const std::string& params_path, const Eigen::VectorXd& mean,
+                                 const ParamTakeOptions& o, std::vector<std::string>* log) {
+  const int d = basis.dimension();
+  ParamFileInfo info;
+  auto sidecar = read_param_sidecar(params_path);
+  if (sidecar.ok()) {
+    info = *sidecar;
+    if (o.k && o.k != info.k)
+      return InvalidInput(params_path + ".json: k is " + std::to_string(info.k) + " but --k says " +
+                          std::to_string(o.k));
+    if (o.columns && o.columns != info.columns)
+      return InvalidInput(params_path + ".json: columns is " + std::to_string(info.columns) +
+                          " but --columns says " + std::to_string(o.columns));
+    if (auto h = basis_hash(basis_file);
+        h.ok() && !info.basis_hash.empty() && *h != info.basis_hash && log)
+      log->push_back("warning: " + params_path + " was projected with another basis (" +
+                     info.basis_hash + ", this one is " + *h + ")");
+  } else if (sidecar.status().code() == StatusCode::kIoError) {
+    if (o.k == 0)
+      return InvalidInput(params_path + ": no sidecar " + params_path +
+                          ".json: the values per frame are unknown (pca reconstruct takes --k, "
+                          "and --columns for static + delta files)");
+    info.k = o.k;
+    info.columns = o.columns ? o.columns : o.k;
+  } else {
+    return sidecar.status();
+  }
+  if (info.k < 1 || info.k > d)
+    return InvalidInput(params_path + ": k: expected 1.." + std::to_string(d) +
+                        " (the basis), found " + std::to_string(info.k));
+  if (info.columns != info.k) {
+    if (info.columns != 2 * info.k && info.columns != 3 * info.k)
+      return InvalidInput(params_path + ": columns: expected k, 2k or 3k for k = " +
+                          std::to_string(info.k) + ", found " + std::to_string(info.columns));
+    if (!o.static_only)
+      return InvalidInput(params_path + ": has " + std::to_string(info.columns) +
+                          " columns per frame (static + deltas for k = " + std::to_string(info.k) +
+                          "): pass --static-only to use the static part");
+  }
+  auto params = read_param_file(params_path, info.columns);
+  if (!params.ok()) return params.status();
+  MarkerTake take;
+  take.names = basis.names;
+  take.rate_hz = o.rate_hz > 0 ? o.rate_hz : info.rate_hz;
+  take.first_frame = info.first_frame;
+  take.positions = basis.u.leftCols(info.k) * params->topRows(info.k);
+  take.positions.colwise() += mean;
+  take.valid.setOnes(static_cast<Eigen::Index>(take.names.size()), take.positions.cols());
+  take.metadata["source_format"] = "pca";
+  take.metadata["pca_k"] = std::to_string(info.k);
+  return take;
+}
+
 Status pca_reconstruct(const PcaReconstructOptions& o, std::vector<std::string>* log) {
   std::vector<std::string> inputs{o.basis, o.params};
   if (!o.mean_from.empty()) inputs.push_back(o.mean_from);
@@ -169,45 +223,6 @@ Status pca_reconstruct(const PcaReconstructOptions& o, std::vector<std::string>*
     return InvalidInput("expected exactly one of --speaker NAME and --mean-from FILE");
   auto basis = load_basis(o.basis);
   if (!basis.ok()) return basis.status();
-  const int d = basis->dimension();
-
-  ParamFileInfo info;
-  auto sidecar = read_param_sidecar(o.params);
-  if (sidecar.ok()) {
-    info = *sidecar;
-    if (o.k && o.k != info.k)
-      return InvalidInput(o.params + ".json: k is " + std::to_string(info.k) + " but --k says " +
-                          std::to_string(o.k));
-    if (o.columns && o.columns != info.columns)
-      return InvalidInput(o.params + ".json: columns is " + std::to_string(info.columns) +
-                          " but --columns says " + std::to_string(o.columns));
-    if (auto h = basis_hash(o.basis);
-        h.ok() && !info.basis_hash.empty() && *h != info.basis_hash && log)
-      log->push_back("warning: " + o.params + " was projected with another basis (" +
-                     info.basis_hash + ", this one is " + *h + ")");
-  } else if (sidecar.status().code() == StatusCode::kIoError) {
-    if (o.k == 0)
-      return InvalidInput(o.params + ": no sidecar " + o.params +
-                          ".json: pass --k (and --columns for static + delta files)");
-    info.k = o.k;
-    info.columns = o.columns ? o.columns : o.k;
-  } else {
-    return sidecar.status();
-  }
-  if (info.k < 1 || info.k > d)
-    return InvalidInput(o.params + ": k: expected 1.." + std::to_string(d) +
-                        " (the basis), found " + std::to_string(info.k));
-  if (info.columns != info.k) {
-    if (info.columns != 2 * info.k && info.columns != 3 * info.k)
-      return InvalidInput(o.params + ": columns: expected k, 2k or 3k for k = " +
-                          std::to_string(info.k) + ", found " + std::to_string(info.columns));
-    if (!o.static_only)
-      return InvalidInput(o.params + ": has " + std::to_string(info.columns) +
-                          " columns per frame (static + deltas for k = " + std::to_string(info.k) +
-                          "): pass --static-only to use the static part");
-  }
-  auto params = read_param_file(o.params, info.columns);
-  if (!params.ok()) return params.status();
 
   Expected<Eigen::VectorXd> mean = Eigen::VectorXd();
   if (!o.speaker.empty()) {
@@ -218,22 +233,16 @@ Status pca_reconstruct(const PcaReconstructOptions& o, std::vector<std::string>*
     mean = own_mean(*take, o.mean_from);
   }
   if (!mean.ok()) return mean.status();
-  const double rate = o.rate_hz > 0 ? o.rate_hz : info.rate_hz;
-  MarkerTake take;
-  take.names = basis->names;
-  take.rate_hz = rate;
-  take.first_frame = info.first_frame;
-  take.positions = basis->u.leftCols(info.k) * params->topRows(info.k);
-  take.positions.colwise() += *mean;
-  take.valid.setOnes(static_cast<Eigen::Index>(take.names.size()), take.positions.cols());
-  take.metadata["source_format"] = "pca";
-  if (!(rate > 0) && format_for_extension(o.out) == TakeFormat::kC3d)
+  auto take = params_take(*basis, o.basis, o.params, *mean,
+                          {o.k, o.columns, o.static_only, o.rate_hz}, log);
+  if (!take.ok()) return take.status();
+  if (!(take->rate_hz > 0) && format_for_extension(o.out) == TakeFormat::kC3d)
     return InvalidInput(o.params + ": frame rate unknown (no sidecar rate): pass --rate");
-  RIGCAST_RETURN_IF_ERROR(write_take(take, o.out));
+  RIGCAST_RETURN_IF_ERROR(write_take(*take, o.out));
   if (log)
-    log->push_back(o.out + ": " + std::to_string(take.frame_count()) + " frames of " +
-                   std::to_string(take.marker_count()) +
-                   " markers from k = " + std::to_string(info.k));
+    log->push_back(o.out + ": " + std::to_string(take->frame_count()) + " frames of " +
+                   std::to_string(take->marker_count()) +
+                   " markers from k = " + take->metadata["pca_k"]);
   return Status::Ok();
 }
 

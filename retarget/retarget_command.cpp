@@ -12,7 +12,7 @@
 #include "rigcast/pca/basis.h"
 #include "rigcast/pca/basis_json.h"
 #include "rigcast/pca/corpus.h"
-#include "rigcast/pca/param_file.h"
+#include "rigcast/pca/pca_commands.h"
 #include "rigcast/retarget/surface_points.h"
 
 namespace rigcast {
@@ -118,9 +118,8 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
   return rig;
 }
 
-Status retarget_clip(const RetargetRig& rig, const MarkerTake& input, const std::string& name,
+Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
                      AnimationClip& clip, ClipReport& report) {
-  MarkerTake take = input;
   if (!rig.stable.empty()) {
     auto r = stabilize(take, rig.stable, rig.stable_reference);
     if (!r.ok()) return InvalidInput(name + ": " + r.status().message());
@@ -180,10 +179,10 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
 
   std::vector<AnimationClip> clips;
   std::vector<ClipReport> reports;
-  auto run = [&](const MarkerTake& take, const std::string& name) -> Status {
+  auto run = [&](MarkerTake take, const std::string& name) -> Status {
     AnimationClip clip;
     ClipReport report;
-    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, take, name, clip, report));
+    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report));
     clips.push_back(std::move(clip));
     reports.push_back(report);
     return Status::Ok();
@@ -194,33 +193,17 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     if (!take.ok()) return take.status();
     if (log)
       for (const auto& w : warnings) log->push_back("warning: " + w);
-    if (Status s = run(*take, stem(path)); !s.ok()) return InvalidInput(path + ": " + s.message());
+    if (Status s = run(std::move(*take), stem(path)); !s.ok())
+      return InvalidInput(path + ": " + s.message());
   }
   for (const auto& path : o.params) {
-    auto info = read_param_sidecar(path);
-    ParamFileInfo pi;
-    if (info.ok()) {
-      pi = *info;
-    } else if (info.status().code() != StatusCode::kIoError) {
-      return info.status();
-    } else {
-      return InvalidInput(path + ": no sidecar " + path + ".json (k, columns, rate)");
-    }
-    if (pi.columns != pi.k && !o.static_only)
-      return InvalidInput(path + ": " + std::to_string(pi.columns) +
-                          " columns per frame (static + deltas): pass --static-only");
-    if (pi.k > basis->dimension())
-      return InvalidInput(path + ": k: expected <= " + std::to_string(basis->dimension()) +
-                          " (the basis), found " + std::to_string(pi.k));
-    auto params = read_param_file(path, pi.columns);
-    if (!params.ok()) return params.status();
-    MarkerTake take;
-    take.names = basis->names;
-    take.rate_hz = o.read.rate_hz > 0 ? o.read.rate_hz : pi.rate_hz;
-    take.positions = basis->u.leftCols(pi.k) * params->topRows(pi.k);
-    take.positions.colwise() += *basis->mean_of(o.speaker);
-    take.valid.setOnes(static_cast<Eigen::Index>(take.names.size()), take.positions.cols());
-    if (Status s = run(take, stem(path)); !s.ok()) return InvalidInput(path + ": " + s.message());
+    ParamTakeOptions po;
+    po.static_only = o.static_only;
+    po.rate_hz = o.read.rate_hz;
+    auto take = params_take(*basis, o.basis, path, *basis->mean_of(o.speaker), po, log);
+    if (!take.ok()) return take.status();
+    if (Status s = run(std::move(*take), stem(path)); !s.ok())
+      return InvalidInput(path + ": " + s.message());
   }
   RIGCAST_RETURN_IF_ERROR(write_animated_gltf(*rig->character, clips, o.out));
   nlohmann::json rep;

@@ -53,8 +53,9 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
                                    const StabilizeSettings* head_space = nullptr);
 
 // One clip: the take's map markers, stabilised onto the neutral frame when the map says so,
-// warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps.
-Status retarget_clip(const RetargetRig& rig, const MarkerTake& take, const std::string& name,
+// warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps. Taken
+// by value: it is stabilised and reordered in place (move it in when it is not needed after).
+Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
                      AnimationClip& clip, ClipReport& report);
 
 Status retarget(const RetargetOptions& options, std::vector<std::string>* log);

@@ -163,15 +163,9 @@ TEST(GltfClients, SyntheticFaceWithTwoClips) {
   test::TempDir dir;
   std::filesystem::create_directories(dir.file("face"));
   const test::SheetFace face = test::write_sheet_face(dir.file("face"));
-  CorrespondenceMap map;
-  map.mesh_unit_mm = 10;
-  for (int v : {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}) {
-    MarkerCorrespondence c;
-    c.name = "M" + std::to_string(v);
-    c.vertex = v;
-    map.markers.push_back(c);
-    map.neutral_positions[c.name] = 10 * face.neutral.col(v);
-  }
+  CorrespondenceMap map =
+      test::identity_map(face.neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
+
   map.smoothing = 0.2;
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   for (const char* clip : {"line_a", "line_b"}) {

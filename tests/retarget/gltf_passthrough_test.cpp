@@ -151,16 +151,10 @@ TEST(GltfPassThrough, ImagesKeptAndSharedTargetsDrivenTogether) {
   ASSERT_TRUE(character.ok()) << character.status().message();
   ASSERT_EQ(character->meshes.size(), 2u);
 
-  CorrespondenceMap map;
+  CorrespondenceMap map =
+      test::identity_map(face.neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
   map.mesh = "face";
-  map.mesh_unit_mm = 10;
-  for (int v : {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}) {
-    MarkerCorrespondence c;
-    c.name = "M" + std::to_string(v);
-    c.vertex = v;
-    map.markers.push_back(c);
-    map.neutral_positions[c.name] = 10 * face.neutral.col(v);
-  }
+
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   std::vector<std::string> names;
   for (const auto& c : map.markers) names.push_back(c.name);

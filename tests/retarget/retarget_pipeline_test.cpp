@@ -33,22 +33,6 @@ Eigen::MatrixXd known_weights(int k, int frames, uint32_t seed) {
   return w;
 }
 
-// A map whose neutral markers are the mesh points in mm (mesh in cm): the RBF is then an exact
-// scaling, so the solve sees the rig's own motion.
-CorrespondenceMap identity_map(const Eigen::Matrix3Xd& mesh_neutral, const std::vector<int>& verts,
-                               double mm_per_unit) {
-  CorrespondenceMap m;
-  m.mesh_unit_mm = mm_per_unit;
-  for (size_t i = 0; i < verts.size(); ++i) {
-    MarkerCorrespondence c;
-    c.name = "M" + std::to_string(i);
-    c.vertex = verts[i];
-    m.markers.push_back(c);
-    m.neutral_positions[c.name] = mm_per_unit * mesh_neutral.col(verts[i]);
-  }
-  return m;
-}
-
 MarkerTake rig_motion(const CharacterMesh& mesh, const CorrespondenceMap& map,
                       const Eigen::MatrixXd& w, const std::vector<int>& targets) {
   std::vector<std::string> names;
@@ -82,7 +66,7 @@ TEST_F(Retarget, RigMotionSolvesBackToItsWeights) {
   ASSERT_EQ(c->meshes[0].targets.size(), 4u);
   std::vector<int> verts;
   for (int v = 0; v < 144; v += 7) verts.push_back(v);  // 21 markers
-  CorrespondenceMap map = identity_map(c->meshes[0].neutral, verts, 10.0);
+  CorrespondenceMap map = test::identity_map(c->meshes[0].neutral, verts, 10.0);
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   // Targets are sorted by name in an OBJ folder; weights follow that order.
   std::vector<int> order(4);
@@ -123,8 +107,8 @@ TEST_F(Retarget, RigMotionSolvesBackToItsWeights) {
 TEST_F(Retarget, OutputIsDeterministicAndGltfHasItsBin) {
   auto c = load_character(dir.file("face"));
   ASSERT_TRUE(c.ok());
-  CorrespondenceMap map =
-      identity_map(c->meshes[0].neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
+  CorrespondenceMap map = test::identity_map(
+      c->meshes[0].neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
   map.smoothing = 0.5;
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   const MarkerTake take = rig_motion(c->meshes[0], map, known_weights(4, 120, 1), {0, 1, 2, 3});
@@ -154,7 +138,7 @@ TEST_F(Retarget, OutputIsDeterministicAndGltfHasItsBin) {
 TEST_F(Retarget, BadInputsFailWithClearMessages) {
   auto c = load_character(dir.file("face"));
   ASSERT_TRUE(c.ok());
-  CorrespondenceMap map = identity_map(c->meshes[0].neutral, {0, 20, 40, 60, 80, 100}, 10.0);
+  CorrespondenceMap map = test::identity_map(c->meshes[0].neutral, {0, 20, 40, 60, 80, 100}, 10.0);
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   MarkerTake other = make_empty_take({"Q"}, 5);
   other.rate_hz = 100;
@@ -322,7 +306,7 @@ TEST(RetargetConformance, RocketboxRigMotionSolvesBack) {
         if ((mesh.neutral.col(u) - mesh.neutral.col(v)).norm() < 1e-6) norms(u) = 0;
     }
   }
-  CorrespondenceMap map = identity_map(mesh.neutral, verts, 1000.0);
+  CorrespondenceMap map = test::identity_map(mesh.neutral, verts, 1000.0);
   map.solver_targets = solved;
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   const Eigen::MatrixXd w = known_weights(static_cast<int>(idx.size()), 200, 11);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "rigcast/retarget/correspondence_map.h"
 #include "test_util.h"
 
 namespace rigcast::test {
@@ -67,6 +68,22 @@ inline SheetFace write_sheet_face(const std::string& dir) {
   write("neutral.obj", face.neutral);
   for (int k = 0; k < 4; ++k) write(face.names[k] + ".obj", face.neutral + face.deltas[k]);
   return face;
+}
+
+// A map whose neutral markers are the mesh points in mm (mesh in cm): the RBF is then an exact
+// scaling, so the solve sees the rig's own motion.
+inline CorrespondenceMap identity_map(const Eigen::Matrix3Xd& mesh_neutral,
+                                      const std::vector<int>& verts, double mm_per_unit) {
+  CorrespondenceMap m;
+  m.mesh_unit_mm = mm_per_unit;
+  for (size_t i = 0; i < verts.size(); ++i) {
+    MarkerCorrespondence c;
+    c.name = "M" + std::to_string(i);
+    c.vertex = verts[i];
+    m.markers.push_back(c);
+    m.neutral_positions[c.name] = mm_per_unit * mesh_neutral.col(verts[i]);
+  }
+  return m;
 }
 
 // The weights animation `name` of a written glTF: K x T for the first weights channel.
