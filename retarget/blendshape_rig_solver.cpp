@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "rigcast/retarget/blendshape_solve.h"
+#include "rigcast/retarget/rig_bindings.h"
 #include "rigcast/retarget/rig_solver.h"
 #include "rigcast/retarget/surface_points.h"
 
@@ -17,58 +18,8 @@ class BlendshapeRigSolver final : public RigSolver {
   const char* type() const override { return "blendshape"; }
 
   static Expected<std::unique_ptr<RigSolver>> make(const RigBinding& b) {
-    const Character& c = *b.character;
-    const CorrespondenceMap& map = *b.map;
-    const CharacterMesh& mesh = c.meshes[b.mesh];
-    const int k = static_cast<int>(mesh.targets.size());
-    if (k == 0)
-      return InvalidInput(c.file + ": mesh '" + mesh.name +
-                          "': expected morph targets for the blendshape solver, found none");
-    std::unordered_map<std::string, int> index;
-    for (int i = 0; i < k; ++i) index.emplace(mesh.targets[i].name, i);
-    auto find = [&](const std::string& name, const std::string& field) -> Expected<int> {
-      auto it = index.find(map.mesh_target(name));
-      if (it == index.end())
-        return InvalidInput(map.file + ": " + field + ": expected a morph target of mesh '" +
-                            mesh.name + "', found '" + name + "'");
-      return it->second;
-    };
-    BlendshapeSolverSettings s;
-    s.l2 = map.l2, s.l1 = map.l1, s.smoothing = map.smoothing;
-    for (const auto& t : map.solver_targets) {
-      auto i = find(t, "solver.targets");
-      if (!i.ok()) return i.status();
-      s.targets.push_back(*i);
-    }
-    if (!map.bounds.empty()) {
-      s.lower_bounds = Eigen::VectorXd::Constant(k, s.lower);
-      s.upper_bounds = Eigen::VectorXd::Constant(k, s.upper);
-      for (const auto& [name, lh] : map.bounds) {
-        auto i = find(name, "solver.bounds." + name);
-        if (!i.ok()) return i.status();
-        s.lower_bounds[*i] = lh.first, s.upper_bounds[*i] = lh.second;
-      }
-    }
-    if (!map.fixed.empty()) {
-      s.fixed = Eigen::VectorXd::Constant(k, std::numeric_limits<double>::quiet_NaN());
-      for (const auto& [name, v] : map.fixed) {
-        auto i = find(name, "solver.fixed." + name);
-        if (!i.ok()) return i.status();
-        s.fixed[*i] = v;
-      }
-    }
-    const Eigen::MatrixXd d = surface_deltas(mesh, map);
-    if (s.targets.empty()) {
-      // Targets that move no correspondence point cannot be seen in the markers: hold them at 0
-      // instead of leaving the solve singular (eye looks, tongue, ...).
-      const Eigen::VectorXd norms = d.colwise().norm();
-      const double big = norms.maxCoeff();
-      for (int i = 0; i < k; ++i)
-        if (norms[i] > 1e-6 * big) s.targets.push_back(i);
-    }
-    const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
-    auto solver = blendshape_precomputation(d, y0, s);
-    if (!solver.ok()) return InvalidInput(map.file + ": solver: " + solver.status().message());
+    auto solver = blendshape_binding(b);
+    if (!solver.ok()) return solver.status();
     auto out = std::unique_ptr<BlendshapeRigSolver>(new BlendshapeRigSolver(b, std::move(*solver)));
     return std::unique_ptr<RigSolver>(std::move(out));
   }
@@ -86,28 +37,7 @@ class BlendshapeRigSolver final : public RigSolver {
     report.max_error_mm = r.max_error_mm * mm;
     report.jitter = r.jitter;
     report.frames = static_cast<int>(w.cols());
-    const Character& c = *binding_.character;
-    const CharacterMesh& mesh = c.meshes[binding_.mesh];
-    std::unordered_map<std::string, int> row;
-    for (size_t i = 0; i < mesh.targets.size(); ++i)
-      row.emplace(mesh.targets[i].name, static_cast<int>(i));
-    for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
-      const CharacterMesh& other = c.meshes[mi];
-      Eigen::MatrixXd values;
-      if (static_cast<int>(mi) == binding_.mesh) {
-        values = w;
-      } else {
-        values = Eigen::MatrixXd::Zero(other.targets.size(), w.cols());
-        bool shared = false;
-        for (size_t j = 0; j < other.targets.size(); ++j)
-          if (auto it = row.find(other.targets[j].name); it != row.end()) {
-            values.row(j) = w.row(it->second);
-            shared = true;
-          }
-        if (!shared) continue;
-      }
-      for (int node : other.nodes) clip.weights.push_back({node, values});
-    }
+    weight_channels(binding_, w, clip);
     return Status::Ok();
   }
 
@@ -119,6 +49,91 @@ class BlendshapeRigSolver final : public RigSolver {
 };
 
 }  // namespace
+
+Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
+                                              const std::vector<uint8_t>* held) {
+  const Character& c = *b.character;
+  const CorrespondenceMap& map = *b.map;
+  const CharacterMesh& mesh = c.meshes[b.mesh];
+  const int k = static_cast<int>(mesh.targets.size());
+  if (k == 0)
+    return InvalidInput(c.file + ": mesh '" + mesh.name +
+                        "': expected morph targets for the blendshape solver, found none");
+  std::unordered_map<std::string, int> index;
+  for (int i = 0; i < k; ++i) index.emplace(mesh.targets[i].name, i);
+  auto find = [&](const std::string& name, const std::string& field) -> Expected<int> {
+    auto it = index.find(map.mesh_target(name));
+    if (it == index.end())
+      return InvalidInput(map.file + ": " + field + ": expected a morph target of mesh '" +
+                          mesh.name + "', found '" + name + "'");
+    return it->second;
+  };
+  BlendshapeSolverSettings s;
+  s.l2 = map.l2, s.l1 = map.l1, s.smoothing = map.smoothing;
+  for (const auto& t : map.solver_targets) {
+    auto i = find(t, "solver.targets");
+    if (!i.ok()) return i.status();
+    s.targets.push_back(*i);
+  }
+  if (!map.bounds.empty()) {
+    s.lower_bounds = Eigen::VectorXd::Constant(k, s.lower);
+    s.upper_bounds = Eigen::VectorXd::Constant(k, s.upper);
+    for (const auto& [name, lh] : map.bounds) {
+      auto i = find(name, "solver.bounds." + name);
+      if (!i.ok()) return i.status();
+      s.lower_bounds[*i] = lh.first, s.upper_bounds[*i] = lh.second;
+    }
+  }
+  if (!map.fixed.empty()) {
+    s.fixed = Eigen::VectorXd::Constant(k, std::numeric_limits<double>::quiet_NaN());
+    for (const auto& [name, v] : map.fixed) {
+      auto i = find(name, "solver.fixed." + name);
+      if (!i.ok()) return i.status();
+      s.fixed[*i] = v;
+    }
+  }
+  const Eigen::MatrixXd d = surface_deltas(mesh, map);
+  if (s.targets.empty()) {
+    // Targets that move no correspondence point cannot be seen in the markers: hold them at 0
+    // instead of leaving the solve singular (eye looks, tongue, ...).
+    const Eigen::VectorXd norms = d.colwise().norm();
+    const double big = norms.maxCoeff();
+    for (int i = 0; i < k; ++i)
+      if (norms[i] > 1e-6 * big && !(held && (*held)[i])) s.targets.push_back(i);
+    if (s.targets.empty())
+      return InvalidInput(map.file + ": solver: every target of mesh '" + mesh.name +
+                          "' is held (none moves a correspondence point apart from the bones)");
+  }
+  const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
+  auto solver = blendshape_precomputation(d, y0, s);
+  if (!solver.ok()) return InvalidInput(map.file + ": solver: " + solver.status().message());
+  return std::move(*solver);
+}
+
+void weight_channels(const RigBinding& b, const Eigen::MatrixXd& w, AnimationClip& clip) {
+  const Character& c = *b.character;
+  const CharacterMesh& mesh = c.meshes[b.mesh];
+  std::unordered_map<std::string, int> row;
+  for (size_t i = 0; i < mesh.targets.size(); ++i)
+    row.emplace(mesh.targets[i].name, static_cast<int>(i));
+  for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
+    const CharacterMesh& other = c.meshes[mi];
+    Eigen::MatrixXd values;
+    if (static_cast<int>(mi) == b.mesh) {
+      values = w;
+    } else {
+      values = Eigen::MatrixXd::Zero(other.targets.size(), w.cols());
+      bool shared = false;
+      for (size_t j = 0; j < other.targets.size(); ++j)
+        if (auto it = row.find(other.targets[j].name); it != row.end()) {
+          values.row(j) = w.row(it->second);
+          shared = true;
+        }
+      if (!shared) continue;
+    }
+    for (int node : other.nodes) clip.weights.push_back({node, values});
+  }
+}
 
 Expected<std::unique_ptr<RigSolver>> make_blendshape_rig_solver(const RigBinding& binding) {
   return BlendshapeRigSolver::make(binding);

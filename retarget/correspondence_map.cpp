@@ -198,6 +198,53 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
         m.fixed[it.key()] = v;
       }
     }
+    if (s.contains("joints")) {
+      const auto& js = s["joints"];
+      if (!js.is_array()) return r.error("solver.joints", "an array of joint objects", js);
+      for (size_t i = 0; i < js.size(); ++i) {
+        const std::string f = "solver.joints[" + std::to_string(i) + "]";
+        const auto& e = js[i];
+        if (!e.is_object()) return r.error(f, "an object with \"name\"", e);
+        JointCorrespondence jc;
+        RIGCAST_RETURN_IF_ERROR(r.string(e.value("name", nlohmann::json()), f + ".name", jc.name));
+        for (const auto& other : m.joints)
+          if (other.name == jc.name)
+            return r.error(f + ".name", "a joint not named before", e["name"]);
+        if (e.contains("hinge")) {
+          const auto& h = e["hinge"];
+          if (!h.is_object()) return r.error(f + ".hinge", "an object with \"axis\"", h);
+          jc.hinge = true;
+          RIGCAST_RETURN_IF_ERROR(
+              r.vec3(h.value("axis", nlohmann::json()), f + ".hinge.axis", jc.axis));
+          if (!(jc.axis.norm() > 1e-12))
+            return r.error(f + ".hinge.axis", "a non-zero vector", h["axis"]);
+          jc.axis.normalize();
+          if (h.contains("min"))
+            RIGCAST_RETURN_IF_ERROR(r.number(h["min"], f + ".hinge.min", jc.min_deg));
+          if (h.contains("max"))
+            RIGCAST_RETURN_IF_ERROR(r.number(h["max"], f + ".hinge.max", jc.max_deg));
+          if (jc.min_deg > jc.max_deg || jc.min_deg < -180 || jc.max_deg > 180)
+            return r.error(f + ".hinge", "-180 <= min <= max <= 180 (degrees)", h);
+        }
+        if (e.contains("translate")) {
+          if (!e["translate"].is_boolean())
+            return r.error(f + ".translate", "true or false", e["translate"]);
+          jc.translate = e["translate"].get<bool>();
+        }
+        if (e.contains("markers")) {
+          if (!e["markers"].is_array())
+            return r.error(f + ".markers", "an array of marker names", e["markers"]);
+          for (size_t k = 0; k < e["markers"].size(); ++k) {
+            std::string name;
+            const std::string fk = f + ".markers[" + std::to_string(k) + "]";
+            RIGCAST_RETURN_IF_ERROR(r.string(e["markers"][k], fk, name));
+            if (!seen.count(name)) return r.error(fk, "a marker of \"markers\"", e["markers"][k]);
+            jc.markers.push_back(name);
+          }
+        }
+        m.joints.push_back(std::move(jc));
+      }
+    }
   }
   if (j.contains("target_names")) {
     if (!j["target_names"].is_object())
@@ -291,6 +338,32 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
     s["fixed"] = m.fixed;
   else
     s.erase("fixed");
+  if (!m.joints.empty()) {
+    nlohmann::json js = nlohmann::json::array();
+    const nlohmann::json old =
+        s.contains("joints") && s["joints"].is_array() ? s["joints"] : nlohmann::json::array();
+    for (const JointCorrespondence& jc : m.joints) {
+      nlohmann::json e = nlohmann::json::object();
+      for (const auto& o : old)  // keep fields rigcast does not know
+        if (o.is_object() && o.value("name", std::string()) == jc.name) e = o;
+      e["name"] = jc.name;
+      if (jc.hinge)
+        e["hinge"] = {{"axis", {jc.axis.x(), jc.axis.y(), jc.axis.z()}},
+                      {"min", jc.min_deg},
+                      {"max", jc.max_deg}};
+      else
+        e.erase("hinge");
+      e["translate"] = jc.translate;
+      if (!jc.markers.empty())
+        e["markers"] = jc.markers;
+      else
+        e.erase("markers");
+      js.push_back(e);
+    }
+    s["joints"] = js;
+  } else {
+    s.erase("joints");
+  }
   j["solver"] = s;
   if (!m.target_names.empty())
     j["target_names"] = m.target_names;

@@ -19,6 +19,15 @@
 //              "smoothing": 0, "bounds": {"jawOpen": [0, 1]}, "fixed": {"eyeBlink_L": 0}},
 //   "target_names": {"jawOpen": "AK_25_JawOpen"}      // optional remapping: map name -> mesh name
 // }
+//
+// The "bone" and "hybrid" solvers also read the driven joints from "solver":
+//   "joints": [{"name": "Bip01 MJaw",                // a node of the character (a skin joint)
+//               "hinge": {"axis": [0, 0, 1], "min": -5, "max": 25},  // optional: 1 dof, degrees,
+//                                                    // axis in the joint's rest frame
+//               "translate": false,                  // optional: also solve its translation
+//               "markers": ["Chin", "Jaw_L"]}]       // optional: the markers that drive it;
+//                                                    // default: those whose point is mostly
+//                                                    // (>= 0.5) skinned to it or below it
 #pragma once
 
 #include <Eigen/Core>
@@ -39,6 +48,15 @@ struct MarkerCorrespondence {
   Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
 };
 
+struct JointCorrespondence {
+  std::string name;  // node name
+  bool hinge = false;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  // unit, the joint's rest frame
+  double min_deg = -180, max_deg = 180;             // hinge limits
+  bool translate = false;
+  std::vector<std::string> markers;  // empty = derived from the skin
+};
+
 struct CorrespondenceMap {
   std::string mesh;  // name, or a decimal index
   double mesh_unit_mm = 1.0;
@@ -54,6 +72,7 @@ struct CorrespondenceMap {
   double l2 = 0, l1 = 0, smoothing = 0;
   std::map<std::string, std::pair<double, double>> bounds;
   std::map<std::string, double> fixed;
+  std::vector<JointCorrespondence> joints;          // bone / hybrid solvers
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
   nlohmann::json document;  // the file as read: unknown fields survive a save
   std::string file;         // where it was read from (for relative paths and messages)

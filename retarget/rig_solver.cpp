@@ -3,10 +3,16 @@
 namespace rigcast {
 
 Expected<std::unique_ptr<RigSolver>> make_blendshape_rig_solver(const RigBinding& binding);
+Expected<std::unique_ptr<RigSolver>> make_bone_rig_solver(const RigBinding& binding);
+Expected<std::unique_ptr<RigSolver>> make_hybrid_rig_solver(const RigBinding& binding);
 
 const std::vector<RigSolverEntry>& rig_solver_registry() {
   static const std::vector<RigSolverEntry> registry = {
       {"blendshape", "bounded least squares on the morph targets", &make_blendshape_rig_solver},
+      {"bone", "joint rotations through linear-blend skinning (hinge limits)",
+       &make_bone_rig_solver},
+      {"hybrid", "bones first (e.g. the jaw), then blendshapes on what remains",
+       &make_hybrid_rig_solver},
   };
   return registry;
 }

@@ -40,5 +40,10 @@ echo "== rigcast retarget: PCA parameters (k = 33) onto the same character"
   --map "$here/characters/rocketbox_male_08.map.json" \
   --params "$out/cheeks_k33.f32" --basis "$out/basis.json" --speaker cheeks \
   --out "$out/rocketbox_male_08_from_pca.glb"
+echo "== rigcast retarget: the same takes with the jaw bone driven (hybrid: Bip01 MJaw, then shapes)"
+"$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
+  --map "$here/characters/rocketbox_male_08.map.json" --solver hybrid \
+  --markers "$here/animface_cheeks.c3d" --markers "$here/animface_eyebrows.c3d" \
+  --out "$out/rocketbox_male_08_hybrid.glb" --report "$out/retarget_hybrid_report.json"
 echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html; the .glb files play in"
 echo "   any glTF viewer or Blender)"

@@ -10,6 +10,7 @@
 #include <assimp/Importer.hpp>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <sstream>
 
@@ -86,7 +87,8 @@ nlohmann::json blender_import(const std::string& file, const test::TempDir& dir)
 std::string retarget_with_landmarks(const test::TempDir& dir, const std::string& character,
                                     const std::vector<std::string>& takes,
                                     const std::vector<std::pair<std::string, int>>& landmarks,
-                                    const std::string& out_name, double smoothing) {
+                                    const std::string& out_name, double smoothing,
+                                    const std::function<void(CorrespondenceMap&)>& edit = {}) {
   MapInitOptions mi;
   mi.markers = takes[0];
   mi.character = character;
@@ -99,6 +101,7 @@ std::string retarget_with_landmarks(const test::TempDir& dir, const std::string&
   auto map = load_correspondence_map(mi.out);
   EXPECT_TRUE(map.ok());
   map->smoothing = smoothing;
+  if (edit) edit(*map);
   EXPECT_TRUE(save_correspondence_map(*map, mi.out).ok());
   RetargetOptions o;
   o.character = character;
@@ -266,6 +269,156 @@ INSTANTIATE_TEST_SUITE_P(
                                      {"Mouth_Lend", 6331},
                                      {"Mouth_Rend", 5826}},
                                     "ict.gltf"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+// The rotation samples (x, y, z, w per column) of node `node` in animation `name`.
+Eigen::Matrix4Xd read_rotations(const std::string& path, const std::string& name, int node) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model m;
+  std::string err, warn;
+  EXPECT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+  for (const auto& anim : m.animations) {
+    if (anim.name != name) continue;
+    for (const auto& ch : anim.channels) {
+      if (ch.target_path != "rotation" || ch.target_node != node) continue;
+      const tinygltf::Accessor& a = m.accessors[anim.samplers[ch.sampler].output];
+      const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
+      const auto* f = reinterpret_cast<const float*>(m.buffers[v.buffer].data.data() +
+                                                     v.byteOffset + a.byteOffset);
+      Eigen::Matrix4Xd out(4, a.count);
+      for (size_t i = 0; i < 4 * a.count; ++i) out(i % 4, i / 4) = f[i];
+      return out;
+    }
+  }
+  ADD_FAILURE() << "no rotation channel for node " << node << " in " << name;
+  return {};
+}
+
+Eigen::Quaterniond rotation_of(const Eigen::Matrix4d& m) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m.topLeftCorner<3, 3>(),
+                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return Eigen::Quaterniond(Eigen::Matrix3d(svd.matrixU() * svd.matrixV().transpose()));
+}
+
+struct BoneCase {
+  const char* name;
+  const char* path;
+  std::vector<std::pair<std::string, int>> landmarks;
+  const char* solver;
+};
+void PrintTo(const BoneCase& c, std::ostream* os) { *os << c.name; }
+
+class BoneClientsReal : public ::testing::TestWithParam<BoneCase> {};
+
+// The jaw (Bip01 MJaw, a hinge) driven by the Cheeks take: a valid file, and Blender's armature
+// moves the jaw bone as written: its world rotation relative to rest, evaluated by Blender from
+// the pose-bone F-curves, equals the one computed from the file's node hierarchy and rotation
+// samples after the glTF (Y-up) to Blender (Z-up) change of axes.
+TEST_P(BoneClientsReal, JawOfRocketboxCharacters) {
+  RIGCAST_REQUIRE_SHARED_DATA();
+  test::TempDir dir;
+  const BoneCase& bc = GetParam();
+  const std::string character = shared + "/" + bc.path;
+  const std::string take = shared + "/mocap/animface/CheeksMoCap.trc";
+  const std::string solver = bc.solver;
+  const std::string out =
+      retarget_with_landmarks(dir, character, {take}, bc.landmarks, std::string(bc.name) + ".glb",
+                              0.1, [&](CorrespondenceMap& m) {
+                                m.solver_type = solver;
+                                JointCorrespondence jaw;
+                                jaw.name = "Bip01 MJaw";
+                                m.joints = {jaw};
+                              });
+  ASSERT_TRUE(std::filesystem::exists(out));
+  const auto report = nlohmann::json::parse(slurp(out + ".report.json"));
+  ASSERT_EQ(report["solver"], solver);
+  const double fit = report["clips"][0]["fit_rmse_mm"].get<double>();
+  std::cout << bc.name << ": fit RMSE " << fit << " mm, solve "
+            << report["clips"][0]["solve_seconds"].get<double>() << " s\n";
+  EXPECT_GT(fit, 0.0);
+  EXPECT_LT(fit, 10.0);
+
+  auto loaded = load_character(out);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().message();
+  const Character& c = *loaded;
+  const int jaw = c.find_node("Bip01 MJaw");
+  ASSERT_GE(jaw, 0);
+  const Eigen::Matrix4Xd q = read_rotations(out, "CheeksMoCap", jaw);
+  ASSERT_GT(q.cols(), 100);
+  const Eigen::Matrix4d parent = node_world_transform(c, c.nodes[jaw].parent).matrix();
+  const Eigen::Quaterniond rest = rotation_of(node_world_transform(c, jaw).matrix());
+  const Eigen::Quaterniond axes(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
+  std::vector<Eigen::Quaterniond> expected;
+  double largest_deg = 0;
+  for (Eigen::Index t = 0; t < q.cols(); ++t) {
+    const CharacterNode& n = c.nodes[jaw];
+    const Eigen::Quaterniond r(q(3, t), q(0, t), q(1, t), q(2, t));
+    Eigen::Affine3d local = Eigen::Translation3d(n.translation) * r * Eigen::Scaling(n.scale);
+    const Eigen::Quaterniond rel = rotation_of(parent * local.matrix()) * rest.inverse();
+    expected.push_back(axes * rel * axes.inverse());
+    largest_deg =
+        std::max(largest_deg, rel.angularDistance(Eigen::Quaterniond::Identity()) * 180 / M_PI);
+  }
+  std::cout << bc.name << ": largest jaw rotation " << largest_deg << " degrees\n";
+  EXPECT_GT(largest_deg, 1.0);  // the jaw moves
+
+  RIGCAST_REQUIRE_TOOL(have_validator(), "the Khronos glTF validator (npm gltf-validator)");
+  const Validation v = validate(out, dir);
+  EXPECT_EQ(v.errors, 0) << v.error_messages;
+  std::set<std::string> allowed;
+  const std::string ext = std::filesystem::path(character).extension().string();
+  if (ext == ".glb") allowed = validate(character, dir).warning_codes;
+  for (const auto& code : v.warning_codes)
+    EXPECT_TRUE(allowed.count(code)) << "new validator warning " << code;
+
+  RIGCAST_REQUIRE_TOOL(have_blender(), "Blender");
+  const std::string dump = dir.file("pose.json");
+  const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python '" +
+                          std::string(RIGCAST_SOURCE_DIR) +
+                          "/tests/tools/blender_pose_dump.py' -- '" + out + "' 'Bip01 MJaw' 10 '" +
+                          dump + "' > '" + dir.file("pose.log") + "' 2>&1";
+  ASSERT_EQ(run(cmd), 0) << slurp(dir.file("pose.log"));
+  const auto b = nlohmann::json::parse(slurp(dump));
+  ASSERT_EQ(b["fcurves"].size(), 4u);  // w, x, y, z
+  for (const auto& fc : b["fcurves"]) EXPECT_EQ(fc["keys"].get<Eigen::Index>(), q.cols());
+  double worst = 0;
+  for (const auto& s : b["samples"]) {
+    const size_t k = s["key"].get<size_t>();
+    ASSERT_LT(k, expected.size());
+    const Eigen::Vector4d got(s["relative"][0], s["relative"][1], s["relative"][2],
+                              s["relative"][3]);
+    const Eigen::Vector4d want(expected[k].w(), expected[k].x(), expected[k].y(), expected[k].z());
+    worst = std::max(
+        worst, std::min((got - want).cwiseAbs().maxCoeff(), (got + want).cwiseAbs().maxCoeff()));
+  }
+  std::cout << bc.name << ": Blender vs file, largest quaternion difference " << worst << "\n";
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(b["samples"].size(), 100u);
+}
+
+const std::vector<std::pair<std::string, int>> kMaleLandmarks = {{"ForeHead_M", 4241},
+                                                                 {"Chin", 3441},
+                                                                 {"Mouth_Lend", 3720},
+                                                                 {"Mouth_Rend", 3362},
+                                                                 {"NoseHead", 3425}};
+const std::vector<std::pair<std::string, int>> kFemaleLandmarks = {{"NoseHead", 3107},
+                                                                   {"ForeHead_M", 3066},
+                                                                   {"Chin", 2384},
+                                                                   {"Mouth_Lend", 3024},
+                                                                   {"Mouth_Rend", 3519}};
+
+INSTANTIATE_TEST_SUITE_P(
+    Rigs, BoneClientsReal,
+    ::testing::Values(BoneCase{"MaleGlbBone",
+                               "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
+                               kMaleLandmarks, "bone"},
+                      BoneCase{"MaleGlbHybrid",
+                               "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
+                               kMaleLandmarks, "hybrid"},
+                      BoneCase{"FemaleFbxBone", "rigs/rocketbox/Female_Adult_01_facial.fbx",
+                               kFemaleLandmarks, "bone"},
+                      BoneCase{"FemaleFbxHybrid", "rigs/rocketbox/Female_Adult_01_facial.fbx",
+                               kFemaleLandmarks, "hybrid"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 // gltfpack's output (EXT_meshopt_compression + KHR_mesh_quantization, primitives merged,

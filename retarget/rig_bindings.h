@@ -1,0 +1,35 @@
+// What the rig solvers share: turning a binding (character + map + mesh) into the settings of
+// the solve behind them, and turning solved values into animation channels. Internal to the
+// solvers in retarget/*_rig_solver.cpp.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "rigcast/io/animation_clip.h"
+#include "rigcast/retarget/blendshape_solve.h"
+#include "rigcast/retarget/bone_solve.h"
+#include "rigcast/retarget/rig_solver.h"
+
+namespace rigcast {
+
+// The blendshape solve over the map's mesh's targets (map settings, unobservable targets held
+// at 0). Errors name the map file and field.
+// held: K flags or nullptr; a flagged target is held at 0 unless the map lists it in
+// solver.targets.
+Expected<BlendshapeSolver> blendshape_binding(const RigBinding& binding,
+                                              const std::vector<uint8_t>* held = nullptr);
+
+// weights: K x T for the bound mesh's targets. Adds a weights channel for every node of the
+// bound mesh and of every other mesh with targets of the same names.
+void weight_channels(const RigBinding& binding, const Eigen::MatrixXd& weights,
+                     AnimationClip& clip);
+
+// The bone solve of the map's "solver.joints". used_all: every marker is in the data term
+// (otherwise only the markers that drive a joint: named, or mostly skinned to it).
+Expected<BoneSolver> bone_binding(const RigBinding& binding, bool used_all);
+
+// dofs: P x T. Adds a rotation channel (and a translation channel where solved) per joint.
+void bone_channels(const BoneSolver& solver, const Eigen::MatrixXd& dofs, AnimationClip& clip);
+
+}  // namespace rigcast
