@@ -4,7 +4,12 @@ file(GLOB fuzzers CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp")
 foreach(src ${fuzzers})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  # Every parser fuzzed so far lives in io; linking only it keeps the sanitizer build short.
-  target_link_libraries(${name} PRIVATE rigcast::io)
+  # Parsers live in io, except the votes CSV (pca); linking only what is needed keeps the
+  # sanitizer build short.
+  if(name STREQUAL "fuzz_votes")
+    target_link_libraries(${name} PRIVATE rigcast::pca)
+  else()
+    target_link_libraries(${name} PRIVATE rigcast::io)
+  endif()
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
 endforeach()

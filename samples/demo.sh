@@ -28,6 +28,18 @@ echo "== rigcast pca fit / project / reconstruct (k = 33, as the paper chose)"
 "$rigcast" pca reconstruct --basis "$out/basis.json" --params "$out/cheeks_k33.f32" \
   --mean-from "$here/animface_cheeks.c3d" --out "$out/cheeks_k33.c3d"
 "$rigcast" info "$out/cheeks_k33.c3d" | head -3
+# The paper's perceptual test (section 4.2): a plan from the evaluation, simulated viewers'
+# votes, their analysis (Fig. 5, Table 2, the choice of k), and two rendered comparisons.
+echo "== rigcast perception plan / simulate / analyze / render"
+"$rigcast" perception plan --eval "$out/pca_evaluation" --sentences 1 --subjects 40 --seed 1 \
+  --out "$out/perception_plan"
+"$rigcast" perception simulate --plan "$out/perception_plan" --out "$out/votes.csv" --seed 1
+"$rigcast" perception analyze "$out/votes.csv" --plan "$out/perception_plan" \
+  --out "$out/perception_analysis"
+# Comparisons 21 and 40: target cheeks, method "all" (the basis above), bins 1 and 20 (k = d).
+"$rigcast" perception render --plan "$out/perception_plan" --basis "$out/basis.json" \
+  --speaker "cheeks=$here/animface_cheeks.c3d" --comparisons 21,40 --max-frames 240 \
+  --out "$out/perception_videos"
 # Retargeting: both captured takes, and the k = 33 reconstruction, onto the bundled character.
 echo "== rigcast retarget: captured takes onto the Rocketbox character (animated glTF)"
 "$rigcast" info "$here/characters/rocketbox_male_08.glb"
@@ -40,5 +52,6 @@ echo "== rigcast retarget: PCA parameters (k = 33) onto the same character"
   --map "$here/characters/rocketbox_male_08.map.json" \
   --params "$out/cheeks_k33.f32" --basis "$out/basis.json" --speaker cheeks \
   --out "$out/rocketbox_male_08_from_pca.glb"
-echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html; the .glb files play in"
+echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html and"
+echo "   $out/perception_analysis/report.html; the .glb files play in"
 echo "   any glTF viewer or Blender)"

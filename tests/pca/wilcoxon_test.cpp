@@ -31,7 +31,7 @@ std::vector<Case> random_cases() {
     for (ZeroMethod zm : zms)
       for (bool corr : {false, true})
         for (WilcoxonMode mode : modes)
-          for (int rep = 0; rep < 2; ++rep) {
+          for (int rep = 0; rep < 3; ++rep) {
             Case c;
             c.o = {zm, corr, mode};
             std::uniform_int_distribution<int> small_n(1, 25), large_n(51, 90);
