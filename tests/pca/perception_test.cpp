@@ -337,8 +337,8 @@ TEST(PerceptionRender, CubesLandWhereTheCameraProjectsTheMarkers) {
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05d.png", t + 1);
     // Comparison 1 has the original on the right, comparison 2 (k = d) on the left.
-    auto k1 = read_stored_png(f.dir.file("png/spk_self_s01_b01") + name);
-    auto kd = read_stored_png(f.dir.file("png/spk_self_s01_b02") + name);
+    auto k1 = read_png(f.dir.file("png/spk_self_s01_b01") + name);
+    auto kd = read_png(f.dir.file("png/spk_self_s01_b02") + name);
     ASSERT_TRUE(k1.ok()) << k1.status().message();
     ASSERT_TRUE(kd.ok()) << kd.status().message();
     ASSERT_EQ(k1->width, 320);
@@ -396,6 +396,40 @@ TEST(PerceptionRender, BadInputsFailBeforeAnyVideo) {
   s = perception_render(o, nullptr);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("missing"), std::string::npos);
+}
+
+// PNG frames (the fallback without ffmpeg) read back bit-exactly, and zlib agrees.
+TEST(PngImage, RoundTripsAndZlibDecodesIt) {
+  test::TempDir dir;
+  std::mt19937_64 rng(3);
+  Image img(97, 31);  // odd sizes; runs, every byte value, run lengths across 258
+  for (size_t i = 0; i < img.rgb.size(); ++i)
+    img.rgb[i] = (i / 700) % 3 == 0 ? static_cast<uint8_t>(rng()) : (i / 700) % 3 == 1 ? 0 : 255;
+  ASSERT_TRUE(write_png(img, dir.file("a.png")).ok());
+  auto back = read_png(dir.file("a.png"));
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->width, 97);
+  EXPECT_EQ(back->height, 31);
+  EXPECT_EQ(back->rgb, img.rgb);
+  if (std::system("/usr/bin/python3 -c 'import zlib' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "skipped: no /usr/bin/python3 for the zlib cross-check";
+  std::ofstream(dir.file("check.py")) << R"PY(
+import struct, sys, zlib
+d = open(sys.argv[1], "rb").read()
+at, idat = 8, b""
+while at < len(d):
+    n = struct.unpack(">I", d[at:at + 4])[0]
+    assert zlib.crc32(d[at + 4:at + 8 + n]) == struct.unpack(">I", d[at + 8 + n:at + 12 + n])[0]
+    if d[at + 4:at + 8] == b"IDAT": idat += d[at + 8:at + 8 + n]
+    at += 12 + n
+raw = zlib.decompress(idat)
+open(sys.argv[2], "wb").write(b"".join(raw[y * 292 + 1:(y + 1) * 292] for y in range(31)))
+)PY";
+  ASSERT_EQ(std::system(("/usr/bin/python3 '" + dir.file("check.py") + "' '" + dir.file("a.png") +
+                         "' '" + dir.file("raw.bin") + "'")
+                            .c_str()),
+            0);
+  EXPECT_EQ(test::slurp(dir.file("raw.bin")), std::string(img.rgb.begin(), img.rgb.end()));
 }
 
 }  // namespace
