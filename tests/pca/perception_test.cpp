@@ -306,6 +306,17 @@ struct RenderFixture {
     EXPECT_TRUE(write_perception_plan(plan, plan_dir).ok());
   }
 
+  // The camera the renderer uses: fitted to every valid marker of every frame.
+  Camera camera() const {
+    Eigen::Matrix3Xd all(3, 3 * take.frame_count());
+    for (int t = 0; t < take.frame_count(); ++t)
+      for (int i = 0; i < 3; ++i) all.col(3 * t + i) = take.positions.block<3, 1>(3 * i, t);
+    CameraFit fit;
+    fit.width = 160;
+    fit.height = 120;
+    return fit_camera(all, fit);
+  }
+
   PerceptionRenderOptions options(const std::string& out, bool png) const {
     PerceptionRenderOptions o;
     o.plan_dir = plan_dir;
@@ -325,14 +336,7 @@ TEST(PerceptionRender, CubesLandWhereTheCameraProjectsTheMarkers) {
   std::vector<std::string> log;
   Status s = perception_render(o, &log);
   ASSERT_TRUE(s.ok()) << s.message();
-  // The camera the renderer used: fitted to every valid marker of every frame.
-  Eigen::Matrix3Xd all(3, 3 * f.take.frame_count());
-  for (int t = 0; t < f.take.frame_count(); ++t)
-    for (int i = 0; i < 3; ++i) all.col(3 * t + i) = f.take.positions.block<3, 1>(3 * i, t);
-  CameraFit fit;
-  fit.width = 160;
-  fit.height = 120;
-  const Camera cam = fit_camera(all, fit);
+  const Camera cam = f.camera();
   for (int t = 0; t < f.take.frame_count(); ++t) {
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05d.png", t + 1);
@@ -381,6 +385,25 @@ TEST(PerceptionRender, Mp4HasTheTakesFramesRateAndSize) {
   EXPECT_EQ(j["height"], 120);
   EXPECT_EQ(j["r_frame_rate"], "50/1");
   EXPECT_EQ(j["nb_read_frames"], "6");
+  // Frame by frame, decoded back to RGB: bright cubes where the camera projects the original's
+  // markers (on the right: comparison 1 has the original there), black far from them.
+  const std::string raw = f.dir.file("frames.rgb");
+  ASSERT_EQ(
+      std::system(
+          ("ffmpeg -v error -i '" + mp4 + "' -f rawvideo -pix_fmt rgb24 '" + raw + "'").c_str()),
+      0);
+  const std::string rgb = test::slurp(raw);
+  ASSERT_EQ(rgb.size(), 6u * 320 * 120 * 3);
+  const Camera cam = f.camera();
+  for (int t = 0; t < 6; ++t)
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Vector3d p = project_point(cam, f.take.positions.block<3, 1>(3 * i, t));
+      const size_t at = ((static_cast<size_t>(t) * 120 + static_cast<int>(p.y())) * 320 + 160 +
+                         static_cast<int>(p.x())) *
+                        3;
+      EXPECT_GE(static_cast<uint8_t>(rgb[at]), 120) << "frame " << t << " marker " << i;
+      EXPECT_LE(static_cast<uint8_t>(rgb[(static_cast<size_t>(t) * 120 * 320 + 2) * 3]), 20);
+    }
 }
 
 TEST(PerceptionRender, BadInputsFailBeforeAnyVideo) {

@@ -178,6 +178,15 @@ TEST(Wilcoxon, ExactMatchesTabulatedCriticalValues) {
   }
 }
 
+TEST(Wilcoxon, ExactHasNoCriticalValueBelowSix) {
+  // n = 5: even T = 0 has p = 2 / 32 = 0.0625 > 0.05, as the tables leave it blank.
+  auto r = wilcoxon(std::vector<double>{1, 2, 3, 4, 5},
+                    {ZeroMethod::kWilcox, false, WilcoxonMode::kExact});
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->statistic, 0);
+  EXPECT_EQ(r->p_value, 0.0625);
+}
+
 TEST(Wilcoxon, ErrorsAndEdges) {
   EXPECT_FALSE(wilcoxon(std::vector<double>{1, 2}, std::vector<double>{1}, {}).ok());
   EXPECT_FALSE(wilcoxon(std::vector<double>{0, 0}, {}).ok());  // all zero, wilcox
