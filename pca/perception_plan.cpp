@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "rigcast/io/atomic_file.h"
@@ -226,7 +227,17 @@ Status write_perception_plan(const PerceptionPlan& plan, const std::string& dir)
         write_text(fs::path(dir) / subject_file_name(s + 1, plan.subjects), list));
   }
   RIGCAST_RETURN_IF_ERROR(write_text(fs::path(dir) / "key.csv", key));
-  return write_text(fs::path(dir) / "plan.json", j.dump(2) + "\n");
+  RIGCAST_RETURN_IF_ERROR(write_text(fs::path(dir) / "plan.json", j.dump(2) + "\n"));
+  // Playlists of an earlier plan with more subjects would outlive it: remove them.
+  std::set<std::string> current;
+  for (int s = 1; s <= plan.subjects; ++s) current.insert(subject_file_name(s, plan.subjects));
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("subject_", 0) == 0 && name.size() > 4 &&
+        name.compare(name.size() - 4, 4, ".csv") == 0 && !current.count(name))
+      fs::remove(e.path(), ec);
+  }
+  return Status::Ok();
 }
 
 Expected<PerceptionPlan> read_perception_plan(const std::string& dir) {

@@ -21,10 +21,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Runs argv with stdin from a new pipe (returned) and stderr into log_path.
+// Runs argv with stdin from a new pipe (returned) or /dev/null, stderr (and, when asked,
+// stdout) into log_path.
 Expected<std::pair<pid_t, std::FILE*>> spawn_with_pipe(const std::vector<std::string>& args,
-                                                       const std::string& log_path,
-                                                       bool want_pipe) {
+                                                       const std::string& log_path, bool want_pipe,
+                                                       bool stdout_to_log = false) {
   int fds[2] = {-1, -1};
   if (want_pipe && pipe(fds) != 0) return IoError("ffmpeg: cannot create a pipe");
   posix_spawn_file_actions_t fa;
@@ -36,8 +37,11 @@ Expected<std::pair<pid_t, std::FILE*>> spawn_with_pipe(const std::vector<std::st
   } else {
     posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   }
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_addopen(&fa, 2, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (stdout_to_log)
+    posix_spawn_file_actions_adddup2(&fa, 2, 1);
+  else
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -79,14 +83,14 @@ std::string temp_name(const std::string& path) {
 bool ffmpeg_available() {
   static const bool yes = [] {
     const std::string log = temp_name((fs::temp_directory_path() / "rigcast_ffmpeg").string());
-    auto p = spawn_with_pipe({"ffmpeg", "-hide_banner", "-h", "encoder=libx264"}, log, false);
+    auto p = spawn_with_pipe({"ffmpeg", "-hide_banner", "-h", "encoder=libx264"}, log, false, true);
     bool ok = false;
     if (p.ok()) {
       ok = wait_exit(p->first) == 0;
       std::ifstream f(log);
       std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-      // stdout went to /dev/null; an unknown encoder is reported on stderr.
-      ok = ok && all.find("is not recognized") == std::string::npos;
+      // An unknown encoder still exits 0: ffmpeg says so on stdout.
+      ok = ok && all.find("Encoder libx264") != std::string::npos;
     }
     std::error_code ec;
     fs::remove(log, ec);
