@@ -13,9 +13,9 @@ jobs=${RIGCAST_JOBS:-2}
 pkgs=(cmake make g++ git pkg-config
       libeigen3-dev libtinygltf-dev libassimp-dev libopenmesh-dev libmeshoptimizer-dev
       libgtest-dev googletest libcli11-dev nlohmann-json3-dev libtbb-dev
-      python3 python3-numpy python3-scipy librsvg2-bin)
+      python3 python3-numpy python3-scipy librsvg2-bin ffmpeg)
 # The test suite checks outputs with real clients: Blender 3.4 and the Khronos glTF validator.
-[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev blender)
+[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev clang-format blender)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -56,8 +56,8 @@ fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
 echo "== fuzz smoke: ${fuzz_seconds} s per reader (build-fuzz/)"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv fuzz_gltf
-for name in c3d trc csv gltf; do
+cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv fuzz_gltf fuzz_votes
+for name in c3d trc csv gltf votes; do
   work=build-fuzz/corpus-$name
   rm -rf "$work"; mkdir -p "$work"
   if ! build-fuzz/fuzz/fuzz_$name -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \

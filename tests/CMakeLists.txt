@@ -32,3 +32,11 @@ add_test(NAME install_and_consume
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 600)
+
+# The house style is clang-format's (.clang-format, Google base): every C++ file must match it.
+find_program(CLANG_FORMAT clang-format)
+if(CLANG_FORMAT)
+  add_test(NAME clang_format
+           COMMAND sh -c "find io pca retarget cli tests bench fuzz -name '*.cpp' -o -name '*.h' | xargs '${CLANG_FORMAT}' --dry-run -Werror"
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endif()
