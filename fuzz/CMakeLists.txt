@@ -4,9 +4,11 @@ file(GLOB fuzzers CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp")
 foreach(src ${fuzzers})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  # Parsers live in io, except the votes CSV (pca); linking only what is needed keeps the
-  # sanitizer build short.
-  if(name STREQUAL "fuzz_votes")
+  # Parsers live in io, except the votes CSV, basis JSON and parameter files (pca) and maps
+  # (retarget); linking only what is needed keeps the sanitizer build short.
+  if(name STREQUAL "fuzz_map")
+    target_link_libraries(${name} PRIVATE rigcast::retarget)
+  elseif(name MATCHES "^fuzz_(votes|basis|params)$")
     target_link_libraries(${name} PRIVATE rigcast::pca)
   else()
     target_link_libraries(${name} PRIVATE rigcast::io)

@@ -1,0 +1,349 @@
+// The bad-input corpus across the whole CLI (bad_input_test.cpp covers the take readers): every
+// subcommand fed broken files and arguments exits with code 2 and one error line on stderr that
+// names the file (or the argument) and the problem, within a time limit, with no crash and no
+// output file left behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "test_util.h"
+
+namespace rigcast {
+namespace {
+
+namespace fs = std::filesystem;
+using test::slurp;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string err;
+};
+
+RunResult rigcast(const std::string& args, const std::string& dir) {
+  const std::string err = dir + "/stderr.txt";
+  const std::string cmd = "cd '" + dir + "' && timeout 30 '" + std::string(RIGCAST_EXE) + "' " +
+                          args + " >/dev/null 2>'" + err + "' </dev/null";
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.err = slurp(err);
+  fs::remove(err);
+  return r;
+}
+
+void write(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+}
+
+std::string src(const std::string& rel) { return std::string(RIGCAST_SOURCE_DIR) + "/" + rel; }
+
+std::set<std::string> listing(const std::string& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    out.insert(fs::relative(e.path(), dir).string());
+  return out;
+}
+
+// Valid inputs every case starts from, made once with rigcast itself.
+class BadCommands : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    const std::string d = dir_->path();
+    auto ok = [&](const std::string& args) {
+      const RunResult r = rigcast(args, d);
+      ASSERT_EQ(r.exit_code, 0) << args << "\n" << r.err;
+    };
+    ok("convert '" + src("samples/animface_cheeks.c3d") + "' take.c3d --frames 0:40");
+    ok("pca fit --speaker a=take.c3d --out basis.json");
+    ok("pca project --basis basis.json --markers take.c3d --k 6 --speaker a --out p.f32");
+    auto map = nlohmann::json::parse(slurp(src("samples/characters/rocketbox_male_08.map.json")));
+    map["neutral"]["take"] = d + "/take.c3d";
+    write(d + "/map.json", map.dump(1));
+    fs::copy_file(src("samples/characters/rocketbox_male_08.glb"), d + "/char.glb");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static test::TempDir* dir_;
+};
+test::TempDir* BadCommands::dir_ = nullptr;
+
+struct Case {
+  std::string name;
+  // Writes the case's broken inputs into `dir` (which holds copies of the valid ones).
+  std::function<void(const std::string& dir)> setup;
+  std::string args;    // run in the case's folder
+  std::string expect;  // the error line must contain this (the file, field or argument)
+};
+
+std::string edited_json(const std::string& path, const std::function<void(nlohmann::json&)>& f) {
+  auto j = nlohmann::json::parse(slurp(path));
+  f(j);
+  return j.dump(1);
+}
+
+std::vector<Case> cases() {
+  auto none = [](const std::string&) {};
+  auto file = [](const std::string& name, const std::string& text) {
+    return [=](const std::string& d) { write(d + "/" + name, text); };
+  };
+  auto basis_edit = [](std::function<void(nlohmann::json&)> f) {
+    return [=](const std::string& d) { write(d + "/bad.json", edited_json(d + "/basis.json", f)); };
+  };
+  auto map_edit = [](std::function<void(nlohmann::json&)> f) {
+    return
+        [=](const std::string& d) { write(d + "/bad.map.json", edited_json(d + "/map.json", f)); };
+  };
+  auto sidecar_edit = [](std::function<void(nlohmann::json&)> f) {
+    return [=](const std::string& d) {
+      fs::copy_file(d + "/p.f32", d + "/q.f32");
+      write(d + "/q.f32.json", edited_json(d + "/p.f32.json", f));
+    };
+  };
+  const std::string rt = "retarget --character char.glb --map map.json ";
+  const std::string proj = "pca project --basis bad.json --markers take.c3d --out o.f32";
+  const std::string rec =
+      "pca reconstruct --basis basis.json --speaker a --params q.f32 --out o.c3d";
+  return {
+      // pca fit
+      {"fit_speaker_without_name", none, "pca fit --speaker take.c3d --out o.json", "--speaker"},
+      {"fit_missing_take", none, "pca fit --speaker a=nope.c3d --out o.json", "nope.c3d"},
+      {"fit_garbage_take", file("g.c3d", "not a take at all\n"),
+       "pca fit --speaker a=g.c3d --out o.json", "g.c3d"},
+      {"fit_two_stable_markers", none,
+       "pca fit --speaker a=take.c3d --stabilize Chin,NoseHead --out o.json", "stable markers"},
+      {"fit_unknown_stable_marker", none,
+       "pca fit --speaker a=take.c3d --stabilize Chin,NoseHead,Nope --out o.json", "Nope"},
+      {"fit_bad_regex", none, "pca fit --speaker a=take.c3d --drop '(' --out o.json", "--drop"},
+      {"fit_out_is_input", none, "pca fit --speaker a=take.c3d --out take.c3d", "take.c3d"},
+      // pca project: broken basis files
+      {"basis_not_json", file("bad.json", "{\"format\": "), proj, "bad.json"},
+      {"basis_wrong_format", basis_edit([](auto& j) { j["format"] = "other"; }), proj, "format"},
+      {"basis_wrong_version", basis_edit([](auto& j) { j["version"] = 7; }), proj, "version"},
+      {"basis_short_u_column", basis_edit([](auto& j) { j["u_columns"][2].erase(0); }), proj,
+       "u_columns[2]"},
+      {"basis_string_eigenvalue", basis_edit([](auto& j) { j["eigenvalues"][0] = "big"; }), proj,
+       "eigenvalues"},
+      {"basis_missing_means", basis_edit([](auto& j) { j.erase("means"); }), proj, "means"},
+      {"basis_marker_count", basis_edit([](auto& j) { j["markers"].erase(0); }), proj, "bad.json"},
+      {"basis_not_orthonormal", basis_edit([](auto& j) { j["u_columns"][0][0] = 5.0; }), proj,
+       "bad.json"},
+      {"project_k_too_big", none,
+       "pca project --basis basis.json --markers take.c3d --k 100000 --out o.f32", "--k"},
+      {"project_unknown_speaker", none,
+       "pca project --basis basis.json --markers take.c3d --speaker zz --out o.f32", "zz"},
+      {"project_take_without_markers",
+       [](const std::string& d) {
+         write(d + "/other.csv", "frame,time,q_x,q_y,q_z\n1,0,1,2,3\n2,0.01,1,2,3\n");
+       },
+       "pca project --basis basis.json --markers other.csv --out o.f32", "other.csv"},
+      {"project_out_is_basis", none,
+       "pca project --basis basis.json --markers take.c3d --out basis.json", "basis.json"},
+      // pca reconstruct: broken parameter files and sidecars
+      {"params_missing", none,
+       "pca reconstruct --basis basis.json --speaker a --params nope.f32 --out o.c3d", "nope.f32"},
+      {"params_partial_frame",
+       [](const std::string& d) {
+         fs::copy_file(d + "/p.f32.json", d + "/q.f32.json");
+         write(d + "/q.f32", slurp(d + "/p.f32").substr(0, 30));
+       },
+       rec, "q.f32"},
+      {"params_nan",
+       [](const std::string& d) {
+         fs::copy_file(d + "/p.f32.json", d + "/q.f32.json");
+         std::string b = slurp(d + "/p.f32");
+         const uint32_t nan = 0x7fc00000;
+         std::memcpy(&b[8], &nan, 4);
+         write(d + "/q.f32", b);
+       },
+       rec, "q.f32"},
+      {"sidecar_not_json",
+       [](const std::string& d) {
+         fs::copy_file(d + "/p.f32", d + "/q.f32");
+         write(d + "/q.f32.json", "{{{");
+       },
+       rec, "q.f32.json"},
+      {"sidecar_wrong_k", sidecar_edit([](auto& j) {
+         j["k"] = 7;
+         j["columns"] = 7;
+       }),
+       rec, "q.f32"},
+      {"sidecar_k_not_a_number", sidecar_edit([](auto& j) { j["k"] = "six"; }), rec, "k"},
+      {"sidecar_negative_rate", sidecar_edit([](auto& j) { j["rate_hz"] = -5; }), rec, "rate_hz"},
+      {"sidecar_bad_columns", sidecar_edit([](auto& j) { j["columns"] = 5; }), rec, "columns"},
+      {"reconstruct_mean_from_missing", none,
+       "pca reconstruct --basis basis.json --params p.f32 --mean-from nope.c3d --out o.c3d",
+       "nope.c3d"},
+      {"reconstruct_out_is_params", none,
+       "pca reconstruct --basis basis.json --speaker a --params p.f32 --out p.f32", "p.f32"},
+      // pca evaluate
+      {"evaluate_garbage_take", file("g.trc", "PathFileType\t4\n"),
+       "pca evaluate --speaker a=g.trc --out ev", "g.trc"},
+      {"evaluate_unknown_drop_everything", none,
+       "pca evaluate --speaker a=take.c3d --drop '.*' --out ev", "drop"},
+      // retarget: characters
+      {"character_missing", none,
+       "retarget --character nope.glb --map map.json --markers take.c3d --out o.glb", "nope.glb"},
+      {"character_garbage", file("g.glb", "glTF garbage that is not a glb"),
+       "retarget --character g.glb --map map.json --markers take.c3d --out o.glb", "g.glb"},
+      {"character_truncated",
+       [](const std::string& d) {
+         const std::string b = slurp(d + "/char.glb");
+         write(d + "/cut.glb", b.substr(0, b.size() / 2));
+       },
+       "retarget --character cut.glb --map map.json --markers take.c3d --out o.glb", "cut.glb"},
+      {"character_obj_folder_mismatch",
+       [](const std::string& d) {
+         fs::create_directory(d + "/face");
+         write(d + "/face/neutral.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+         write(d + "/face/smile.obj", "v 0 0 0\nv 1 0 0\nf 1 2 2\n");
+       },
+       "retarget --character face --map map.json --markers take.c3d --out o.glb", "smile.obj"},
+      {"character_obj_folder_garbage",
+       [](const std::string& d) {
+         fs::create_directory(d + "/face2");
+         write(d + "/face2/neutral.obj", "v 0 0 zero\nf 1 2 3\n");
+       },
+       "retarget --character face2 --map map.json --markers take.c3d --out o.glb", "neutral.obj"},
+      // retarget: maps
+      {"map_not_json", file("bad.map.json", "[1, 2"),
+       rt.substr(0, rt.find("--map")) + "--map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json"},
+      {"map_wrong_version", map_edit([](auto& j) { j["version"] = 2; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "version"},
+      {"map_vertex_out_of_range", map_edit([](auto& j) { j["markers"][0]["vertex"] = 99999999; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb", "vertex"},
+      {"map_bad_barycentric", map_edit([](auto& j) {
+         j["markers"][0] = {
+             {"name", j["markers"][0]["name"]}, {"triangle", 1}, {"barycentric", {0.5, 0.5, 0.5}}};
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "barycentric"},
+      {"map_marker_not_in_take", map_edit([](auto& j) { j["markers"][0]["name"] = "NotAMarker"; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "NotAMarker"},
+      {"map_unknown_solver", map_edit([](auto& j) { j["solver"]["type"] = "muscle"; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb", "muscle"},
+      {"map_unknown_kernel", map_edit([](auto& j) { j["rbf"]["kernel"] = "sinc"; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "rbf.kernel"},
+      {"map_unknown_target", map_edit([](auto& j) { j["solver"]["targets"] = {"noSuchShape"}; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "noSuchShape"},
+      {"map_negative_smoothing", map_edit([](auto& j) { j["solver"]["smoothing"] = -1; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "smoothing"},
+      {"map_joint_not_a_node", map_edit([](auto& j) {
+         j["solver"]["type"] = "bone";
+         j["solver"]["joints"] = {{{"name", "NoBone"}}};
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb", "NoBone"},
+      {"map_bone_without_joints", map_edit([](auto& j) { j["solver"].erase("joints"); }),
+       "retarget --character char.glb --map bad.map.json --solver bone --markers take.c3d --out "
+       "o.glb",
+       "solver.joints"},
+      {"map_hinge_limits_reversed", map_edit([](auto& j) {
+         j["solver"]["joints"] = {
+             {{"name", "Bip01 MJaw"}, {"hinge", {{"axis", {0, 0, 1}}, {"min", 20}, {"max", -20}}}}};
+       }),
+       "retarget --character char.glb --map bad.map.json --solver bone --markers take.c3d --out "
+       "o.glb",
+       "hinge"},
+      // retarget: inputs and arguments
+      {"retarget_garbage_take", file("g.csv", "frame,time,a_x\n1,0,zz\n"),
+       rt + "--markers g.csv --out o.glb", "g.csv"},
+      {"retarget_unknown_solver_flag", none, rt + "--solver muscle --markers take.c3d --out o.glb",
+       "muscle"},
+      {"retarget_params_without_basis", none, rt + "--params p.f32 --out o.glb", "--basis"},
+      {"retarget_params_wrong_basis_speaker", none,
+       rt + "--params p.f32 --basis basis.json --speaker zz --out o.glb", "zz"},
+      {"retarget_out_is_map", none, rt + "--markers take.c3d --out map.json", "map.json"},
+      {"retarget_out_unknown_extension", none, rt + "--markers take.c3d --out o.fbx", "o.fbx"},
+      // map init
+      {"map_init_two_landmarks", none,
+       "map init --markers take.c3d --character char.glb --landmark Chin=3441 --landmark "
+       "NoseHead=3425 --out m.json",
+       "landmark"},
+      {"map_init_landmark_vertex_range", none,
+       "map init --markers take.c3d --character char.glb --landmark Chin=3441 --landmark "
+       "NoseHead=3425 --landmark ForeHead_M=99999999 --out m.json",
+       "99999999"},
+      {"map_init_landmark_unknown_marker", none,
+       "map init --markers take.c3d --character char.glb --landmark Chin=3441 --landmark "
+       "NoseHead=3425 --landmark Nope=1 --out m.json",
+       "Nope"},
+      {"map_init_landmark_malformed", none,
+       "map init --markers take.c3d --character char.glb --landmark Chin --landmark NoseHead=3425 "
+       "--landmark ForeHead_M=1 --out m.json",
+       "Chin"},
+      {"map_init_frame_out_of_range", none,
+       "map init --markers take.c3d --frame 5000 --character char.glb --landmark Chin=3441 "
+       "--landmark NoseHead=3425 --landmark ForeHead_M=4241 --out m.json",
+       "frame"},
+      // perception
+      {"votes_bad_header", file("v.csv", "subject,sentence\n1,2\n"),
+       "perception analyze v.csv --out an", "v.csv"},
+      {"votes_bad_answer",
+       file("v.csv",
+            "subject,sentence,target,method,bin,k,original_side,answer\n1,1,a,m,1,3,left,maybe\n"),
+       "perception analyze v.csv --out an", "v.csv"},
+      {"votes_bin_out_of_range",
+       file("v.csv",
+            "subject,sentence,target,method,bin,k,original_side,answer\n1,1,a,m,0,3,left,same\n"),
+       "perception analyze v.csv --out an", "v.csv"},
+      {"wilcoxon_not_a_number", none, "perception wilcoxon --x 1,2,x --y 1,2,3", "--x"},
+      {"wilcoxon_lengths_differ", none, "perception wilcoxon --x 1,2,3 --y 1,2", "y has 2"},
+      {"wilcoxon_bad_mode", none, "perception wilcoxon --x 1,2,3 --y 3,2,1 --mode fast", "fast"},
+      {"simulate_missing_plan", none, "perception simulate --plan nope --out v.csv", "nope"},
+      {"plan_missing_eval", none, "perception plan --eval nope --sentences 2 --subjects 4 --out pl",
+       "nope"},
+      {"render_missing_plan", none,
+       "perception render --plan nope --basis basis.json --speaker a=take.c3d --out vid", "nope"},
+      // info on characters
+      {"info_garbage_glb", file("g.glb", "glTF\x02\x00\x00\x00garbage"), "info g.glb", "g.glb"},
+      {"info_empty_folder", [](const std::string& d) { fs::create_directory(d + "/empty"); },
+       "info empty", "empty"},
+  };
+}
+
+TEST_F(BadCommands, EveryCaseFailsCleanly) {
+  const auto all = cases();
+  std::cout << all.size() << " bad-input cases across the CLI\n";
+  int n = 0;
+  for (const Case& c : all) {
+    SCOPED_TRACE(c.name);
+    const std::string d = dir_->file("case_" + c.name);
+    fs::create_directory(d);
+    for (const char* f : {"take.c3d", "basis.json", "p.f32", "p.f32.json", "map.json", "char.glb"})
+      fs::copy_file(dir_->file(f), d + "/" + f);
+    c.setup(d);
+    const auto before = listing(d);
+    const RunResult r = rigcast(c.args, d);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    std::vector<std::string> errors;
+    std::istringstream lines(r.err);
+    for (std::string line; std::getline(lines, line);)
+      if (line.rfind("rigcast: warning:", 0) != 0) errors.push_back(line);
+    EXPECT_EQ(errors.size(), 1u) << c.args << "\n" << r.err;
+    if (errors.size() != 1) continue;
+    EXPECT_EQ(errors[0].rfind("rigcast: ", 0), 0u) << errors[0];
+    EXPECT_NE(errors[0].find(c.expect), std::string::npos) << c.args << "\n" << errors[0];
+    EXPECT_EQ(listing(d), before) << "output left behind";
+    ++n;
+  }
+  EXPECT_GE(n, 60);
+}
+
+}  // namespace
+}  // namespace rigcast
