@@ -44,6 +44,7 @@ extern char** environ;
 
 namespace {
 using rigcast::bench::median;
+using rigcast::bench::run_process;
 using rigcast::bench::seconds_since;
 
 namespace fs = std::filesystem;
@@ -168,28 +169,6 @@ bool run_once(const std::vector<std::string>& files, bool stabilise, Run& run,
   run.total = std::chrono::duration<double>(t3 - t0).count();
   if (result) *result = std::move(*ev);
   return true;
-}
-
-// Runs argv (no shell, output discarded); wall seconds and the child's peak RSS in MB, or
-// false when it could not be started or failed.
-bool run_process(std::vector<std::string> args, double& seconds, double& rss_mb) {
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  const auto t0 = Clock::now();
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return false;
-  int status = 0;
-  rusage ru{};
-  if (::wait4(pid, &status, 0, &ru) != pid) return false;
-  seconds = seconds_since(t0);
-  rss_mb = static_cast<double>(ru.ru_maxrss) * 1024.0 / 1e6;
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
 Run median_run(const std::vector<Run>& runs) {

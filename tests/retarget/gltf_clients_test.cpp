@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Geometry>
 #include <assimp/Importer.hpp>
 #include <filesystem>
 #include <fstream>
@@ -305,6 +306,8 @@ struct BoneCase {
   const char* path;
   std::vector<std::pair<std::string, int>> landmarks;
   const char* solver;
+  const char* landmarks_of = nullptr;  // or: the landmarks of this character, carried over by
+                                       // nearest skinned rest position (same actor, same frame)
 };
 void PrintTo(const BoneCase& c, std::ostream* os) { *os << c.name; }
 
@@ -321,9 +324,44 @@ TEST_P(BoneClientsReal, JawOfRocketboxCharacters) {
   const std::string character = shared + "/" + bc.path;
   const std::string take = shared + "/mocap/animface/CheeksMoCap.trc";
   const std::string solver = bc.solver;
+  std::vector<std::pair<std::string, int>> landmarks = bc.landmarks;
+  if (bc.landmarks_of) {
+    auto a = load_character(shared + "/" + bc.landmarks_of), b = load_character(character);
+    ASSERT_TRUE(a.ok() && b.ok());
+    // The two files place the same skeleton differently (units, up axis): a similarity fitted
+    // on the joints of the same name takes one to the other.
+    std::vector<Eigen::Vector3d> pa, pb;
+    for (size_t n = 0; n < a->nodes.size(); ++n)
+      if (const int m = b->find_node(a->nodes[n].name);
+          m >= 0 && a->nodes[n].name.rfind("Bip01", 0) == 0) {
+        pa.push_back(node_world_transform(*a, static_cast<int>(n)).translation());
+        pb.push_back(node_world_transform(*b, m).translation());
+      }
+    ASSERT_GE(pa.size(), 20u);
+    Eigen::Matrix3Xd ma(3, pa.size()), mb(3, pb.size());
+    for (size_t i = 0; i < pa.size(); ++i) ma.col(i) = pa[i], mb.col(i) = pb[i];
+    const Eigen::Matrix4d sim = Eigen::umeyama(ma, mb, true);
+    const Eigen::Matrix3Xd ra =
+        (sim.topLeftCorner<3, 3>() * test::skinned_rest(*a)).colwise() + sim.topRightCorner<3, 1>();
+    const Eigen::Matrix3Xd rb = test::skinned_rest(*b);
+    const double joint_rms =
+        std::sqrt(((sim.topLeftCorner<3, 3>() * ma).colwise() + sim.topRightCorner<3, 1>() - mb)
+                      .squaredNorm() /
+                  pa.size());
+    std::cout << bc.name << ": " << pa.size() << " joints aligned, RMS " << joint_rms << "\n";
+    landmarks.clear();
+    for (const auto& [marker, v] : bc.landmarks) {
+      Eigen::Index nearest;
+      const double d2 = (rb.colwise() - ra.col(v)).colwise().squaredNorm().minCoeff(&nearest);
+      std::cout << bc.name << ": landmark " << marker << " carried over " << std::sqrt(d2)
+                << " away\n";
+      EXPECT_LT(std::sqrt(d2), 10 * joint_rms + 1e-9) << marker;
+      landmarks.emplace_back(marker, static_cast<int>(nearest));
+    }
+  }
   const std::string out =
-      retarget_with_landmarks(dir, character, {take}, bc.landmarks, std::string(bc.name) + ".glb",
-                              0.1, [&](CorrespondenceMap& m) {
+      retarget_with_landmarks(dir, character, {take}, landmarks, std::string(bc.name) + ".glb", 0.1,
+                              [&](CorrespondenceMap& m) {
                                 m.solver_type = solver;
                                 JointCorrespondence jaw;
                                 jaw.name = "Bip01 MJaw";
@@ -409,16 +447,17 @@ const std::vector<std::pair<std::string, int>> kFemaleLandmarks = {{"NoseHead", 
 
 INSTANTIATE_TEST_SUITE_P(
     Rigs, BoneClientsReal,
-    ::testing::Values(BoneCase{"MaleGlbBone",
-                               "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
-                               kMaleLandmarks, "bone"},
-                      BoneCase{"MaleGlbHybrid",
-                               "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
-                               kMaleLandmarks, "hybrid"},
-                      BoneCase{"FemaleFbxBone", "rigs/rocketbox/Female_Adult_01_facial.fbx",
-                               kFemaleLandmarks, "bone"},
-                      BoneCase{"FemaleFbxHybrid", "rigs/rocketbox/Female_Adult_01_facial.fbx",
-                               kFemaleLandmarks, "hybrid"}),
+    ::testing::Values(
+        BoneCase{"MaleGlbBone", "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
+                 kMaleLandmarks, "bone"},
+        BoneCase{"MaleGlbHybrid", "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb",
+                 kMaleLandmarks, "hybrid"},
+        BoneCase{"MaleFbxHybrid", "rigs/rocketbox/Male_Adult_08_facial.fbx", kMaleLandmarks,
+                 "hybrid", "rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.glb"},
+        BoneCase{"FemaleFbxBone", "rigs/rocketbox/Female_Adult_01_facial.fbx", kFemaleLandmarks,
+                 "bone"},
+        BoneCase{"FemaleFbxHybrid", "rigs/rocketbox/Female_Adult_01_facial.fbx", kFemaleLandmarks,
+                 "hybrid"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 // gltfpack's output (EXT_meshopt_compression + KHR_mesh_quantization, primitives merged,
