@@ -24,6 +24,7 @@ std::string str(Eigen::Index v) { return std::to_string(v); }
 // residual (and hence its contribution to Df' r) is exactly zero; and the missing markers per
 // frame.
 struct Frames {
+  Eigen::Index first = 0;    // clip frame of column 0 (for messages)
   Eigen::MatrixXd y;         // 3N x T
   std::vector<int> off;      // T + 1 offsets into `missing`
   std::vector<int> missing;  // marker indices
@@ -32,7 +33,8 @@ struct Frames {
   }
 };
 
-Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, Frames& fr) {
+Status prepare_frames(const BlendshapeSolver& bs, const Eigen::Ref<const Eigen::MatrixXd>& targets,
+                      Frames& fr) {
   const int n = bs.markers;
   if (targets.rows() != 3 * n)
     return InvalidInput("targets: expected 3N rows = " + str(3 * n) + " (N = " + str(n) +
@@ -47,8 +49,9 @@ Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets
       for (int c = 0; c < 3; ++c) {
         const double v = targets(3 * m + c, t);
         if (std::isinf(v))
-          return InvalidInput("targets: frame " + str(t) + ", marker " + str(m) + ": coordinate " +
-                              str(c) + " is infinite (expected finite mm, or NaN for missing)");
+          return InvalidInput("targets: frame " + str(fr.first + t) + ", marker " + str(m) +
+                              ": coordinate " + str(c) +
+                              " is infinite (expected finite mm, or NaN for missing)");
         missing |= std::isnan(v);
       }
       if (missing) {
@@ -83,7 +86,7 @@ Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixX
   for (Eigen::Index t = 0; t < frames; ++t) {
     const int it = bounded_lsq_frame(bs.op[0], fr.of(t), bs.lo.data(), bs.hi.data(), &w(0, t),
                                      &w(0, t), warm.data(), ws);
-    if (it < 0) return singular_frame(bs, t, fr.of(t).size());
+    if (it < 0) return singular_frame(bs, fr.first + t, fr.of(t).size());
     max_iters = std::max(max_iters, it);
     state.col(t) = warm;  // and the next frame starts from this active set
   }
@@ -307,6 +310,10 @@ class ClipSolver {
 };
 
 using State = Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>;
+
+// Frames per window core of a long clip (see blendshape_solve) and the most context frames.
+constexpr Eigen::Index kWindowFrames = 4096;
+constexpr int kMaxOverlap = 20000;
 
 // Above this condition number of Df'Df + l2 the clip is solved by BandedClip first (see there).
 constexpr double kBandedConditioning = 1e3;
@@ -689,63 +696,118 @@ Expected<BlendshapeSolver> blendshape_precomputation(const Eigen::MatrixXd& D,
   return bs;
 }
 
+namespace {
+
+// Frames [first, first + n) of the clip (the solved targets only, Kf x n into w); iterations
+// and convergence are accumulated into rep.
+Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, Eigen::Index first,
+                   Eigen::Index n, Eigen::MatrixXd& w, BlendshapeSolveReport& rep) {
+  Frames fr;
+  fr.first = first;
+  RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets.middleCols(first, n), fr));
+  Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
+  int iterations = 0;
+  RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, iterations));
+  if (bs.s > 0 && n > 1) {
+    // Well-conditioned H0: the eigenbasis-preconditioned CG is cheapest. Ill-conditioned (or
+    // should CG fail to settle): the exact banded face solves. Gauss-Seidel is the last resort.
+    const bool banded_first = bs.lambda.maxCoeff() > kBandedConditioning * bs.lambda.minCoeff();
+    iterations = 0;
+    bool converged = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      if (banded_first == (pass == 0)) {
+        BandedClip banded(bs, fr);
+        iterations += banded.solve(w, state, converged);
+      } else {
+        BlendshapeSolveReport r;
+        ClipSolver clip(bs, fr);
+        iterations += clip.solve(w, state, r);
+        converged = r.converged;
+        rep.inner_iterations += r.inner_iterations;
+      }
+      if (converged) break;
+    }
+    if (!converged) {
+      BlendshapeSolveReport r;
+      r.converged = false;
+      gauss_seidel(bs, fr, w, state, r);
+      converged = r.converged;
+    }
+    rep.converged = rep.converged && converged;
+  }
+  rep.iterations = std::max(rep.iterations, iterations);
+  return Status::Ok();
+}
+
+}  // namespace
+
+int blendshape_window_overlap(const BlendshapeSolver& bs) {
+  if (!(bs.s > 0) || bs.solved_count() == 0) return 0;
+  // The clip Hessian's slowest mode (lambda_min) has the Green's function r^|t - t'| with
+  // s r^2 - (lambda + 2 s) r + s = 0: frames that far apart move each other by r^overlap.
+  const double lambda = std::max(bs.lambda.minCoeff(), 0.0), s = bs.s;
+  const double b = lambda + 2 * s;
+  const double r = (b - std::sqrt(std::max(b * b - 4 * s * s, 0.0))) / (2 * s);
+  if (!(r < 1)) return kMaxOverlap;
+  const double frames = std::log(1e-12) / std::log(r);
+  return static_cast<int>(std::clamp(std::ceil(2 * frames), 32.0, double(kMaxOverlap)));
+}
+
 Status blendshape_solve(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets,
                         Eigen::MatrixXd& weights, BlendshapeSolveReport* report) {
   const auto t0 = std::chrono::steady_clock::now();
   BlendshapeSolveReport rep;
-  Frames fr;
-  RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets, fr));
+  const int n = bs.markers;
+  if (targets.rows() != 3 * n)
+    return InvalidInput("targets: expected 3N rows = " + str(3 * n) + " (N = " + str(n) +
+                        " markers, as in D), found " + str(targets.rows()));
   const Eigen::Index frames = targets.cols();
   const int kf = bs.solved_count();
   weights.resize(bs.targets, frames);
+  weights.colwise() = bs.fixed_value;
   if (kf && frames) {
+    // Long clips go in windows, so memory and time stay linear in frames: each window's core
+    // is solved with `overlap` frames of context on each side, far enough that the cut changes
+    // the core by less than 1e-12 of the signal (see blendshape_window_overlap).
+    const Eigen::Index overlap = blendshape_window_overlap(bs);
+    const Eigen::Index core = bs.settings.window > 0
+                                  ? bs.settings.window
+                                  : std::max<Eigen::Index>(kWindowFrames, 8 * overlap);
     Eigen::MatrixXd w;
-    Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
-    RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, rep.iterations));
-    if (bs.s > 0 && frames > 1) {
-      // Well-conditioned H0: the eigenbasis-preconditioned CG is cheapest. Ill-conditioned (or
-      // should CG fail to settle): the exact banded face solves. Gauss-Seidel is the last resort.
-      const bool banded_first = bs.lambda.maxCoeff() > kBandedConditioning * bs.lambda.minCoeff();
-      rep.iterations = 0;
-      for (int pass = 0; pass < 2; ++pass) {
-        if (banded_first == (pass == 0)) {
-          BandedClip banded(bs, fr);
-          rep.iterations += banded.solve(w, state, rep.converged);
-        } else {
-          ClipSolver clip(bs, fr);
-          rep.iterations += clip.solve(w, state, rep);
-        }
-        if (rep.converged) break;
-      }
-      if (!rep.converged) gauss_seidel(bs, fr, w, state, rep);
+    for (Eigen::Index c = 0; c < frames;) {
+      Eigen::Index e = std::min(frames, c + core);
+      if (frames - e < core / 4) e = frames;  // no sliver of a last window
+      const Eigen::Index a = std::max<Eigen::Index>(0, c - overlap);
+      const Eigen::Index b = std::min(frames, e + overlap);
+      RIGCAST_RETURN_IF_ERROR(solve_range(bs, targets, a, b - a, w, rep));
+      for (int j = 0; j < kf; ++j)
+        weights.row(bs.solved[j]).segment(c, e - c) = w.row(j).segment(c - a, e - c);
+      ++rep.windows;
+      c = e;
     }
-    weights.colwise() = bs.fixed_value;
-    for (int j = 0; j < kf; ++j) weights.row(bs.solved[j]) = w.row(j);
-  } else {
-    weights.colwise() = bs.fixed_value;
   }
   rep.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!report) return Status::Ok();
 
   // Diagnostics (outside the timed solve).
-  rep.missing_markers = static_cast<int>(fr.missing.size());
-  const Eigen::MatrixXd fit = bs.D * weights;
   double sum = 0;
   int64_t count = 0;
-  for (Eigen::Index t = 0; t < frames; ++t) {
-    auto miss = fr.of(t);
-    for (int m = 0, next = 0; m < bs.markers; ++m) {
-      if (next < static_cast<int>(miss.size()) && miss[next] == m) {
-        ++next;
-        continue;
+  Eigen::MatrixXd fit;
+  for (Eigen::Index c = 0; c < frames; c += kWindowFrames) {  // D w in blocks: no 3N x T copy
+    const Eigen::Index len = std::min<Eigen::Index>(kWindowFrames, frames - c);
+    fit.noalias() = bs.D * weights.middleCols(c, len);
+    for (Eigen::Index t = 0; t < len; ++t)
+      for (int m = 0; m < bs.markers; ++m) {
+        const Eigen::Vector3d y = targets.block<3, 1>(3 * m, c + t);
+        if (y.hasNaN()) {
+          ++rep.missing_markers;
+          continue;
+        }
+        const double e = (fit.block<3, 1>(3 * m, t) - (y - bs.y0.segment<3>(3 * m))).norm();
+        sum += e * e;
+        ++count;
+        rep.max_error_mm = std::max(rep.max_error_mm, e);
       }
-      const double e =
-          (fit.block<3, 1>(3 * m, t) - (targets.block<3, 1>(3 * m, t) - bs.y0.segment<3>(3 * m)))
-              .norm();
-      sum += e * e;
-      ++count;
-      rep.max_error_mm = std::max(rep.max_error_mm, e);
-    }
   }
   rep.fit_rmse_mm = count ? std::sqrt(sum / static_cast<double>(count)) : 0.0;
   if (frames >= 3)

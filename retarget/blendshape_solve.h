@@ -46,6 +46,9 @@ struct BlendshapeSolverSettings {
   // weights, divided by tau, fell below `tolerance`.
   double tolerance = 1e-11;
   int max_iterations = 50;  // active-set iterations over the clip (s > 0)
+  // Frames per window core for long clips (0 = automatic: max(4096, 8 x the overlap)). Each
+  // window is solved with blendshape_window_overlap() frames of context on either side.
+  int window = 0;
 };
 
 // What blendshape_precomputation factorises once per character and settings. Treat as opaque.
@@ -82,6 +85,7 @@ struct BlendshapeSolveReport {
   bool converged = true;     // s > 0: reached `tolerance` within max_iterations
   int active_bounds = 0;     // solved weights that ended at a bound
   int missing_markers = 0;   // marker samples treated as missing
+  int windows = 0;           // windows the clip was solved in
   double solve_seconds = 0;
 };
 
@@ -92,6 +96,11 @@ struct BlendshapeSolveReport {
 Expected<BlendshapeSolver> blendshape_precomputation(const Eigen::MatrixXd& D,
                                                      const Eigen::VectorXd& y0,
                                                      const BlendshapeSolverSettings& settings);
+
+// Frames of context on each side of a window (s > 0): frames that far apart influence each other
+// by less than 1e-12 (relative) through the smoothing term, so windows match the whole-clip solve
+// to that level. 0 when s = 0.
+int blendshape_window_overlap(const BlendshapeSolver& solver);
 
 // targets: 3N x T (mm, character space); a marker with a NaN coordinate is missing in that frame.
 // weights: K x T out. report: optional.

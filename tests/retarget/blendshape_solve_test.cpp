@@ -390,6 +390,43 @@ TEST(BlendshapeSolve, KktHoldsOnAnIllConditionedRigWithManyTargets) {
   std::cout << "K = 175: smoothed / independent solve time " << seconds[1] / seconds[0] << "\n";
 }
 
+// Long clips are solved in overlapping windows; the result must be the whole-clip solution, on a
+// well-conditioned rig (eigenbasis CG) and on an ill-conditioned one (banded solves), with bounds
+// active and markers missing.
+TEST(BlendshapeSolve, WindowedLongClipEqualsTheWholeClipSolve) {
+  struct Case {
+    const char* name;
+    Rig rig;
+    double l2, s;
+  };
+  const Case cases[] = {{"well-conditioned", random_rig(33, 52, 60), 0.0, 0.5},
+                        {"ill-conditioned", collinear_rig(33, 60, 20, 61), 1e-3, 0.1}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const int frames = 2400, k = static_cast<int>(c.rig.D.cols());
+    Eigen::MatrixXd y = motion(c.rig, smooth_weights(k, frames, 62, -1.0, 1.25));
+    add_noise(y, 0.3, 63);
+    drop_markers(y, 3, 5, 64);
+    BlendshapeSolverSettings st;
+    st.l2 = c.l2;
+    st.smoothing = c.s;
+    st.window = 1 << 30;  // one window: the whole clip
+    BlendshapeSolveReport whole_rep, win_rep;
+    const Eigen::MatrixXd whole = solve(precompute(c.rig, st), y, &whole_rep);
+    st.window = 400;
+    const BlendshapeSolver bs = precompute(c.rig, st);
+    const Eigen::MatrixXd windowed = solve(bs, y, &win_rep);
+    EXPECT_EQ(whole_rep.windows, 1);
+    EXPECT_GT(win_rep.windows, 3);
+    const double diff = (whole - windowed).cwiseAbs().maxCoeff();
+    std::cout << c.name << ": overlap " << blendshape_window_overlap(bs) << " frames, "
+              << win_rep.windows << " windows, largest difference " << diff << "\n";
+    EXPECT_LT(diff, 1e-8);
+    EXPECT_NEAR(win_rep.fit_rmse_mm, whole_rep.fit_rmse_mm, 1e-9);
+    EXPECT_EQ(win_rep.missing_markers, whole_rep.missing_markers);
+  }
+}
+
 TEST(BlendshapeSolve, SmoothingReducesJitterAndIsSymmetricInTime) {
   const Rig rig = random_rig(33, 52, 40);
   const Eigen::MatrixXd truth = smooth_weights(52, 500, 41);
