@@ -1,5 +1,7 @@
-// Outputs appear whole or not at all: written to a temporary file beside the target, flushed,
-// then renamed over it. A crash or an error leaves no partial file behind.
+// Outputs appear whole or not at all: written to an unnamed file in the target's directory
+// (O_TMPFILE), flushed and synced, then linked into place (renamed over an existing target). A
+// crash, SIGKILL or an error leaves neither a partial output nor a temporary file behind. Where
+// O_TMPFILE is unsupported, a named temporary file beside the target is renamed instead.
 #pragma once
 
 #include <cstdio>
