@@ -91,6 +91,7 @@ rigcast_module(pca pca rigcast::io TBB::tbb nlohmann_json::nlohmann_json)
 rigcast_module(retarget retarget rigcast::pca)
 
 add_subdirectory(cli)
+add_subdirectory(blender)
 
 install(TARGETS rigcast_io rigcast_pca rigcast_retarget EXPORT rigcastTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

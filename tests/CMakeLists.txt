@@ -32,3 +32,14 @@ add_test(NAME install_and_consume
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 600)
+
+# The Blender add-on, installed from its zip into headless Blender (tests/blender/*_test.py);
+# skipped with a message when Blender is missing, failed when it is missing under CI.
+foreach(t take_import)
+  add_test(NAME blender_addon_${t}
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender.sh
+                   ${CMAKE_CURRENT_SOURCE_DIR}/blender/${t}_test.py
+                   --zip ${RIGCAST_BLENDER_ZIP} --rigcast $<TARGET_FILE:rigcast>
+                   --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()

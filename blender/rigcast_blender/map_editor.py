@@ -1,0 +1,540 @@
+# The correspondence editor: which vertex (or surface point) of the character each marker drives,
+# in rigcast's map JSON (schema: retarget/correspondence_map.h). The file as loaded is kept as
+# text and only the fields edited here are rewritten on save, so every other field (and every
+# field rigcast adds later) survives the round trip.
+import json
+import os
+import re
+import struct
+
+import bpy
+from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
+                       IntProperty, PointerProperty, StringProperty)
+
+from . import runner
+
+KERNELS = [(k, k, "") for k in ("linear", "cubic", "gaussian", "multiquadric")]
+SOLVERS = [(k, k, "") for k in ("blendshape", "bone", "hybrid")]
+
+
+def _f32(x):
+    return struct.unpack("f", struct.pack("f", float(x)))[0]
+
+
+def _number(old, value):
+    """The number to write for a float property: the file's own value when the property still
+    holds it (properties are float32), else the property as the decimal the user typed."""
+    if isinstance(old, (int, float)) and not isinstance(old, bool) and _f32(old) == value:
+        return old
+    return float("%.7g" % value)
+
+
+def _mesh_base_name(obj):
+    # Blender suffixes duplicate names (Mesh.001); rigcast knows the file's name.
+    return re.sub(r"\.\d{3}$", "", obj.data.name) if obj and obj.data else ""
+
+
+def _mesh_object_update(self, context):
+    if self.mesh_object is not None:
+        self.mesh_name = _mesh_base_name(self.mesh_object)
+
+
+def _is_mesh(self, obj):
+    return obj.type == "MESH"
+
+
+class RigcastMarker(bpy.types.PropertyGroup):
+    # name: the marker's name (PropertyGroup's own)
+    vertex: IntProperty(name="Vertex", default=-1, min=-1)
+    triangle: IntProperty(name="Triangle", default=-1, min=-1)
+    barycentric: StringProperty(name="Barycentric", default="")  # JSON text: exact doubles
+    extra: StringProperty(default="{}")  # the marker's entry as loaded (unknown fields)
+
+
+class RigcastPath(bpy.types.PropertyGroup):
+    path: StringProperty(name="Path", subtype="FILE_PATH")
+
+
+class RigcastSettings(bpy.types.PropertyGroup):
+    document: StringProperty(default="{}")  # the map file as loaded
+    map_path: StringProperty(name="Map", subtype="FILE_PATH")
+    mesh_object: PointerProperty(name="Mesh", type=bpy.types.Object, poll=_is_mesh,
+                                 update=_mesh_object_update)
+    mesh_name: StringProperty(name="Mesh name", description="The mesh's name in the character file")
+    mesh_unit_mm: FloatProperty(name="Mesh unit (mm)", default=1000.0, min=1e-9,
+                                description="Millimetres per mesh unit (glTF: metres = 1000)")
+    neutral_take: StringProperty(name="Neutral take", subtype="FILE_PATH")
+    neutral_frame: IntProperty(name="Neutral frame", default=0, min=0,
+                               description="0-based frame of the neutral take")
+    stabilize: StringProperty(name="Stabilize", description="Comma-separated stable markers")
+    rbf_kernel: EnumProperty(name="RBF kernel", items=KERNELS, default="linear")
+    solver_type: EnumProperty(name="Solver", items=SOLVERS, default="blendshape")
+    l2: FloatProperty(name="L2", default=0.0, min=0.0, precision=6)
+    l1: FloatProperty(name="L1", default=0.0, min=0.0, precision=6)
+    smoothing: FloatProperty(name="Smoothing", default=0.0, min=0.0, precision=6)
+    markers: CollectionProperty(type=RigcastMarker)
+    active_marker: IntProperty(default=0)
+    # Retarget inputs (retarget.py).
+    character: StringProperty(name="Character", subtype="FILE_PATH",
+                              description="Character file rigcast retargets onto (.glb, .fbx...)")
+    takes: CollectionProperty(type=RigcastPath)
+    active_take: IntProperty(default=0)
+    params: CollectionProperty(type=RigcastPath)
+    active_param: IntProperty(default=0)
+    basis: StringProperty(name="Basis", subtype="FILE_PATH")
+    speaker: StringProperty(name="Speaker")
+    solver_override: EnumProperty(name="Solver", items=[("MAP", "From map", "")] + SOLVERS,
+                                  default="MAP")
+    output: StringProperty(name="Output", subtype="FILE_PATH",
+                           description="Where rigcast writes the result (empty: a temp file)")
+
+
+def settings(context):
+    return context.scene.rigcast
+
+
+def find_marker(s, name):
+    for m in s.markers:
+        if m.name == name:
+            return m
+    return None
+
+
+def _set_marker(m, entry):
+    m.vertex = int(entry["vertex"]) if "vertex" in entry else -1
+    m.triangle = int(entry["triangle"]) if "triangle" in entry else -1
+    m.barycentric = json.dumps(entry["barycentric"]) if "barycentric" in entry else ""
+    m.extra = json.dumps(entry)
+
+
+def load_map(s, path, context=None):
+    with open(path, encoding="utf-8") as f:
+        doc = json.load(f)
+    if not isinstance(doc, dict):
+        raise ValueError("%s: expected a JSON object" % path)
+    s.document = json.dumps(doc)
+    s.map_path = path
+    s.mesh_name = str(doc.get("mesh", ""))
+    if context is not None:
+        for obj in context.scene.objects:
+            if obj.type == "MESH" and _mesh_base_name(obj) == s.mesh_name:
+                s.mesh_object = obj
+                break
+    s.mesh_unit_mm = float(doc.get("mesh_unit_mm", 1.0))
+    neutral = doc.get("neutral", {})
+    if isinstance(neutral, dict) and "take" in neutral:
+        s.neutral_take = os.path.normpath(
+            os.path.join(os.path.dirname(os.path.abspath(path)), neutral["take"]))
+        s.neutral_frame = int(neutral.get("frame", 0))
+    else:
+        s.neutral_take, s.neutral_frame = "", 0
+    s.stabilize = ",".join(doc.get("stabilize", []))
+    rbf = doc.get("rbf", {})
+    solver = doc.get("solver", {})
+    if rbf.get("kernel") in dict(KERNELS):
+        s.rbf_kernel = rbf["kernel"]
+    if solver.get("type") in dict(SOLVERS):
+        s.solver_type = solver["type"]
+    s.l2 = float(solver.get("l2", 0))
+    s.l1 = float(solver.get("l1", 0))
+    s.smoothing = float(solver.get("smoothing", 0))
+    s.markers.clear()
+    for entry in doc.get("markers", []):
+        m = s.markers.add()
+        m.name = entry.get("name", "")
+        _set_marker(m, entry)
+    s.active_marker = 0
+
+
+def new_map(s, neutral_take, frame=0, drop=""):
+    """A map with every marker of the neutral take (those matching `drop` left out), unassigned."""
+    names = runner.info(neutral_take)["markers"]
+    if drop:
+        rx = re.compile(drop)
+        names = [n for n in names if not rx.fullmatch(n)]
+    s.document = json.dumps({"format": "rigcast-map", "version": 1})
+    s.map_path = ""
+    s.neutral_take = os.path.abspath(neutral_take)
+    s.neutral_frame = frame
+    s.stabilize = ""
+    s.rbf_kernel, s.solver_type = "linear", "blendshape"
+    s.l2 = s.l1 = s.smoothing = 0.0
+    s.markers.clear()
+    for n in names:
+        m = s.markers.add()
+        m.name = n
+    s.active_marker = 0
+
+
+def _put(d, key, value, default):
+    """Writes a setting when the file had it or it is not rigcast's default."""
+    if key in d or value != default:
+        d[key] = value
+
+
+def map_document(s, map_dir):
+    """The map to write into `map_dir`: the loaded document with the edited fields updated."""
+    doc = json.loads(s.document or "{}")
+    doc.setdefault("format", "rigcast-map")
+    doc.setdefault("version", 1)
+    if str(doc.get("mesh", "")) != s.mesh_name or "mesh" not in doc:
+        doc["mesh"] = s.mesh_name
+    doc["mesh_unit_mm"] = _number(doc.get("mesh_unit_mm"), s.mesh_unit_mm)
+    markers = []
+    for m in s.markers:
+        entry = json.loads(m.extra or "{}")
+        entry["name"] = m.name
+        for k in ("vertex", "triangle", "barycentric"):
+            entry.pop(k, None)
+        if m.vertex >= 0:
+            entry["vertex"] = m.vertex
+        elif m.triangle >= 0:
+            entry["triangle"] = m.triangle
+            entry["barycentric"] = json.loads(m.barycentric)
+        markers.append(entry)
+    doc["markers"] = markers
+    if s.neutral_take:
+        take = os.path.abspath(bpy.path.abspath(s.neutral_take))
+        neutral = doc.get("neutral") if isinstance(doc.get("neutral"), dict) else {}
+        neutral.pop("positions", None)
+        old = neutral.get("take")
+        if not (isinstance(old, str) and
+                os.path.normpath(os.path.join(map_dir, old)) == os.path.normpath(take)):
+            neutral["take"] = os.path.relpath(take, map_dir).replace(os.sep, "/")
+        neutral["frame"] = s.neutral_frame
+        doc["neutral"] = neutral
+    stab = [x.strip() for x in s.stabilize.split(",") if x.strip()]
+    _put(doc, "stabilize", stab, [])
+    rbf = dict(doc.get("rbf", {}))
+    _put(rbf, "kernel", s.rbf_kernel, "linear")
+    if rbf:
+        doc["rbf"] = rbf
+    solver = dict(doc.get("solver", {}))
+    _put(solver, "type", s.solver_type, "blendshape")
+    for key in ("l2", "l1", "smoothing"):
+        value = getattr(s, key)
+        _put(solver, key, _number(solver.get(key), value) if key in solver else
+             float("%.7g" % value), 0.0)
+    if solver:
+        doc["solver"] = solver
+    return doc
+
+
+def save_map(s, path, remember=True):
+    """Writes the map; returns the names of markers that have no point yet. `remember`: the
+    editor now edits this file."""
+    path = os.path.abspath(bpy.path.abspath(path))
+    doc = map_document(s, os.path.dirname(path))
+    tmp = path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    os.replace(tmp, path)  # never a half-written map
+    if remember:
+        s.map_path = path
+        s.document = json.dumps(doc)
+    return [m.name for m in s.markers if m.vertex < 0 and m.triangle < 0]
+
+
+def _selected_vertex(context, s):
+    """The one selected vertex of the mesh in Edit Mode (the active one when several)."""
+    import bmesh
+
+    obj = context.edit_object
+    if obj is None or obj.type != "MESH":
+        raise ValueError("select a vertex of the character mesh in Edit Mode")
+    if s.mesh_object is not None and obj != s.mesh_object:
+        raise ValueError("the mesh in Edit Mode is not the map's mesh (%s)" % s.mesh_object.name)
+    bm = bmesh.from_edit_mesh(obj.data)
+    active = bm.select_history.active
+    if isinstance(active, bmesh.types.BMVert):
+        return active.index
+    sel = [v.index for v in bm.verts if v.select]
+    if len(sel) != 1:
+        raise ValueError("select exactly one vertex (%d selected)" % len(sel))
+    return sel[0]
+
+
+def _marker_arg(s, name):
+    if not name:
+        if not (0 <= s.active_marker < len(s.markers)):
+            raise ValueError("no marker chosen")
+        return s.markers[s.active_marker]
+    m = find_marker(s, name)
+    if m is None:
+        raise ValueError("the map has no marker '%s'" % name)
+    return m
+
+
+class RIGCAST_OT_map_new(bpy.types.Operator):
+    """Start a map from the neutral take's markers (all unassigned)"""
+
+    bl_idname = "rigcast.map_new"
+    bl_label = "New map from take"
+    bl_options = {"REGISTER", "UNDO"}
+
+    neutral_take: StringProperty(name="Neutral take", subtype="FILE_PATH",
+                                 description="Empty: the panel's neutral take")
+    frame: IntProperty(name="Frame", default=-1, min=-1, description="-1: the panel's")
+    drop: StringProperty(name="Drop", description="Leave out markers whose whole name matches")
+    mesh_object: StringProperty(name="Mesh object", description="Empty: the panel's")
+
+    def execute(self, context):
+        s = settings(context)
+        take = bpy.path.abspath(self.neutral_take or s.neutral_take)
+        if not take:
+            self.report({"ERROR"}, "choose a neutral take")
+            return {"CANCELLED"}
+        try:
+            new_map(s, take, self.frame if self.frame >= 0 else s.neutral_frame, self.drop)
+        except (runner.RigcastError, re.error) as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        if self.mesh_object:
+            obj = bpy.data.objects.get(self.mesh_object)
+            if obj is None or obj.type != "MESH":
+                self.report({"ERROR"}, "no mesh object '%s'" % self.mesh_object)
+                return {"CANCELLED"}
+            s.mesh_object = obj
+        self.report({"INFO"}, "%d markers to place" % len(s.markers))
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_map_load(bpy.types.Operator):
+    """Load a rigcast correspondence map (JSON)"""
+
+    bl_idname = "rigcast.map_load"
+    bl_label = "Load map"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(subtype="FILE_PATH")
+    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        try:
+            load_map(settings(context), bpy.path.abspath(self.filepath), context)
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            self.report({"ERROR"}, "%s: %s" % (self.filepath, e))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_map_save(bpy.types.Operator):
+    """Save the correspondence map (fields not edited here are kept as loaded)"""
+
+    bl_idname = "rigcast.map_save"
+    bl_label = "Save map"
+
+    filepath: StringProperty(subtype="FILE_PATH", description="Empty: where it was loaded from")
+    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
+
+    def invoke(self, context, event):
+        s = settings(context)
+        if s.map_path:
+            self.filepath = s.map_path
+            return self.execute(context)
+        self.filepath = "map.json"
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        s = settings(context)
+        path = self.filepath or s.map_path
+        if not path:
+            self.report({"ERROR"}, "choose where to save the map")
+            return {"CANCELLED"}
+        try:
+            missing = save_map(s, path)
+        except OSError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        if missing:
+            self.report({"WARNING"}, "%d marker(s) without a point: %s"
+                        % (len(missing), ", ".join(missing)))
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_assign_vertex(bpy.types.Operator):
+    """Place the chosen marker on the selected vertex (Edit Mode), or on `vertex` from a script"""
+
+    bl_idname = "rigcast.assign_vertex"
+    bl_label = "Assign vertex"
+    bl_options = {"REGISTER", "UNDO"}
+
+    marker: StringProperty(name="Marker", description="Empty: the marker chosen in the list")
+    vertex: IntProperty(name="Vertex", default=-1, min=-1,
+                        description="-1: the vertex selected in Edit Mode")
+
+    def execute(self, context):
+        s = settings(context)
+        try:
+            m = _marker_arg(s, self.marker)
+            v = self.vertex if self.vertex >= 0 else _selected_vertex(context, s)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        obj = s.mesh_object
+        if obj is not None and v >= len(obj.data.vertices):
+            self.report({"ERROR"}, "vertex %d: %s has %d vertices"
+                        % (v, obj.name, len(obj.data.vertices)))
+            return {"CANCELLED"}
+        m.vertex, m.triangle, m.barycentric = v, -1, ""
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_assign_surface_point(bpy.types.Operator):
+    """Place a marker on a surface point: a triangle and barycentric weights"""
+
+    bl_idname = "rigcast.assign_surface_point"
+    bl_label = "Assign surface point"
+    bl_options = {"REGISTER", "UNDO"}
+
+    marker: StringProperty(name="Marker")
+    triangle: IntProperty(name="Triangle", default=0, min=0)
+    barycentric: FloatVectorProperty(name="Barycentric", size=3, default=(1 / 3, 1 / 3, 1 / 3))
+
+    def execute(self, context):
+        s = settings(context)
+        try:
+            m = _marker_arg(s, self.marker)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        m.vertex, m.triangle = -1, self.triangle
+        m.barycentric = json.dumps([float("%.7g" % b) for b in self.barycentric])
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_clear_marker(bpy.types.Operator):
+    """Remove the chosen marker's point"""
+
+    bl_idname = "rigcast.clear_marker"
+    bl_label = "Clear"
+    bl_options = {"REGISTER", "UNDO"}
+
+    marker: StringProperty(name="Marker")
+
+    def execute(self, context):
+        s = settings(context)
+        try:
+            m = _marker_arg(s, self.marker)
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        m.vertex, m.triangle, m.barycentric = -1, -1, ""
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_select_marker_vertex(bpy.types.Operator):
+    """Select the chosen marker's vertex in Edit Mode"""
+
+    bl_idname = "rigcast.select_marker_vertex"
+    bl_label = "Show vertex"
+
+    def execute(self, context):
+        import bmesh
+
+        s = settings(context)
+        obj = context.edit_object
+        try:
+            m = _marker_arg(s, "")
+        except ValueError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        if obj is None or obj.type != "MESH" or m.vertex < 0:
+            self.report({"ERROR"}, "needs Edit Mode on the mesh and a marker with a vertex")
+            return {"CANCELLED"}
+        bm = bmesh.from_edit_mesh(obj.data)
+        bm.verts.ensure_lookup_table()
+        if m.vertex >= len(bm.verts):
+            self.report({"ERROR"}, "vertex %d out of range" % m.vertex)
+            return {"CANCELLED"}
+        for v in bm.verts:
+            v.select = False
+        bm.verts[m.vertex].select = True
+        bm.select_flush(False)
+        bmesh.update_edit_mesh(obj.data)
+        return {"FINISHED"}
+
+
+class RIGCAST_UL_markers(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        row = layout.row()
+        if item.vertex >= 0:
+            row.label(text=item.name, icon="VERTEXSEL")
+            row.label(text="vertex %d" % item.vertex)
+        elif item.triangle >= 0:
+            row.label(text=item.name, icon="FACESEL")
+            row.label(text="triangle %d" % item.triangle)
+        else:
+            row.alert = True  # markers without a point stand out
+            row.label(text=item.name, icon="ERROR")
+            row.label(text="no point")
+
+
+class RIGCAST_UL_paths(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        layout.prop(item, "path", text="", emboss=False)
+
+
+class VIEW3D_PT_rigcast_map(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "rigcast"
+    bl_label = "Correspondences"
+
+    def draw(self, context):
+        s = settings(context)
+        col = self.layout.column()
+        col.prop(s, "mesh_object")
+        col.prop(s, "mesh_name")
+        col.prop(s, "mesh_unit_mm")
+        col.prop(s, "neutral_take")
+        col.prop(s, "neutral_frame")
+        row = col.row(align=True)
+        row.operator("rigcast.map_new", icon="FILE_NEW")
+        row.operator("rigcast.map_load", icon="FILEBROWSER")
+        row.operator("rigcast.map_save", icon="FILE_TICK")
+        if s.map_path:
+            col.label(text=os.path.basename(s.map_path), icon="FILE")
+        missing = sum(1 for m in s.markers if m.vertex < 0 and m.triangle < 0)
+        if missing:
+            r = col.row()
+            r.alert = True
+            r.label(text="%d of %d markers without a point" % (missing, len(s.markers)),
+                    icon="ERROR")
+        col.template_list("RIGCAST_UL_markers", "", s, "markers", s, "active_marker", rows=8)
+        row = col.row(align=True)
+        row.operator("rigcast.assign_vertex", text="Assign selected vertex")
+        row.operator("rigcast.select_marker_vertex", text="", icon="RESTRICT_SELECT_OFF")
+        row.operator("rigcast.clear_marker", text="", icon="X")
+        box = col.box()
+        box.label(text="Solve settings")
+        box.prop(s, "stabilize")
+        box.prop(s, "rbf_kernel")
+        box.prop(s, "solver_type")
+        box.prop(s, "l2")
+        box.prop(s, "l1")
+        box.prop(s, "smoothing")
+
+
+classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new, RIGCAST_OT_map_load,
+           RIGCAST_OT_map_save, RIGCAST_OT_assign_vertex, RIGCAST_OT_assign_surface_point,
+           RIGCAST_OT_clear_marker, RIGCAST_OT_select_marker_vertex, RIGCAST_UL_markers,
+           RIGCAST_UL_paths, VIEW3D_PT_rigcast_map)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+    bpy.types.Scene.rigcast = PointerProperty(type=RigcastSettings)
+
+
+def unregister():
+    del bpy.types.Scene.rigcast
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

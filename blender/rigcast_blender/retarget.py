@@ -1,0 +1,183 @@
+# Retarget: runs `rigcast retarget` with the editor's map on marker takes (or PCA parameter
+# files) and imports the result. Nothing in the scene changes until rigcast has succeeded; when
+# it fails its message is shown as written.
+import os
+import tempfile
+
+import bpy
+from bpy.props import CollectionProperty, EnumProperty, StringProperty
+
+from . import map_editor, result_import, runner
+from .map_editor import SOLVERS, RigcastPath
+
+
+def _paths(op_list, scene_list):
+    chosen = op_list if len(op_list) else scene_list
+    return [os.path.abspath(bpy.path.abspath(p.path)) for p in chosen if p.path]
+
+
+def retarget_args(character, map_path, takes, params, basis, speaker, solver, out, report):
+    args = ["retarget", "--character", os.path.abspath(bpy.path.abspath(character)),
+            "--map", map_path, "--out", out, "--report", report]
+    for t in takes:
+        args += ["--markers", t]
+    for p in params:
+        args += ["--params", p]
+    if params:
+        args += ["--basis", os.path.abspath(bpy.path.abspath(basis)), "--speaker", speaker]
+    if solver and solver != "MAP":
+        args += ["--solver", solver]
+    return args
+
+
+class RIGCAST_OT_retarget(bpy.types.Operator):
+    """Run rigcast retarget with the current map and import the animated result"""
+
+    bl_idname = "rigcast.retarget"
+    bl_label = "Retarget"
+    bl_options = {"REGISTER", "UNDO"}
+
+    takes: CollectionProperty(type=RigcastPath, description="Marker takes (empty: the panel's)")
+    params: CollectionProperty(type=RigcastPath,
+                               description="PCA parameter files (empty: the panel's)")
+    basis: StringProperty(name="Basis", subtype="FILE_PATH", description="Empty: the panel's")
+    speaker: StringProperty(name="Speaker", description="Empty: the panel's")
+    map: StringProperty(name="Map", subtype="FILE_PATH",
+                        description="A map file to use instead of the editor's current map")
+    character: StringProperty(name="Character", subtype="FILE_PATH",
+                              description="Empty: the panel's")
+    solver: EnumProperty(name="Solver", items=[("PANEL", "Panel's", ""), ("MAP", "From map", "")]
+                         + SOLVERS, default="PANEL")
+    out: StringProperty(name="Output", subtype="FILE_PATH", description="Empty: the panel's")
+
+    def execute(self, context):
+        s = map_editor.settings(context)
+        character = self.character or s.character  # the scene is left as it is until success
+        takes = _paths(self.takes, s.takes)
+        params = _paths(self.params, s.params)
+        basis = self.basis or s.basis
+        speaker = self.speaker or s.speaker
+        if not character:
+            self.report({"ERROR"}, "choose the character file")
+            return {"CANCELLED"}
+        if not takes and not params:
+            self.report({"ERROR"}, "choose marker takes or PCA parameter files")
+            return {"CANCELLED"}
+        solver = s.solver_override if self.solver == "PANEL" else self.solver
+        wm = context.window_manager
+        tmp = tempfile.mkdtemp(prefix="rigcast_retarget_")
+        out = os.path.abspath(bpy.path.abspath(self.out or s.output or
+                                               os.path.join(tmp, "result.glb")))
+        if self.map:
+            map_path = os.path.abspath(bpy.path.abspath(self.map))
+        else:
+            # The editor's map as it is now (its neutral take path is made relative to the
+            # temp folder); the editor keeps pointing at the user's own file.
+            map_path = os.path.join(tmp, "map.json")
+            try:
+                missing = map_editor.save_map(s, map_path, remember=False)
+            except OSError as e:
+                self.report({"ERROR"}, str(e))
+                return {"CANCELLED"}
+            if missing:
+                self.report({"ERROR"}, "%d marker(s) without a point: %s"
+                            % (len(missing), ", ".join(missing)))
+                return {"CANCELLED"}
+        args = retarget_args(character, map_path, takes, params, basis, speaker, solver, out,
+                             os.path.join(tmp, "report.json"))
+        wm.progress_begin(0, 100)
+        try:
+            stdout, stderr = runner.run(args, progress=runner.progress_ticker(wm, 90))
+            wm.progress_update(90)
+            layout, _, _ = result_import.import_result(context, out)
+        except runner.RigcastError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        except (OSError, ValueError, RuntimeError) as e:
+            self.report({"ERROR"}, "%s: %s" % (out, e))
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        for line in runner.warnings(stderr):
+            self.report({"WARNING"}, line)
+        for line in stdout.splitlines():  # per clip: frames, fit error, jitter
+            if line.strip():
+                self.report({"INFO"}, line)
+        self.report({"INFO"}, "%d clip(s) imported from %s" % (len(layout), out))
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_path_add(bpy.types.Operator):
+    """Add a file to the list"""
+
+    bl_idname = "rigcast.path_add"
+    bl_label = "Add file"
+
+    target: EnumProperty(items=[("takes", "Takes", ""), ("params", "PCA parameters", "")])
+    filepath: StringProperty(subtype="FILE_PATH")
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        item = getattr(map_editor.settings(context), self.target).add()
+        item.path = self.filepath
+        return {"FINISHED"}
+
+
+class RIGCAST_OT_path_remove(bpy.types.Operator):
+    """Remove the chosen file from the list"""
+
+    bl_idname = "rigcast.path_remove"
+    bl_label = "Remove file"
+
+    target: EnumProperty(items=[("takes", "Takes", ""), ("params", "PCA parameters", "")])
+
+    def execute(self, context):
+        s = map_editor.settings(context)
+        coll = getattr(s, self.target)
+        index = s.active_take if self.target == "takes" else s.active_param
+        if 0 <= index < len(coll):
+            coll.remove(index)
+        return {"FINISHED"}
+
+
+class VIEW3D_PT_rigcast_retarget(bpy.types.Panel):
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "rigcast"
+    bl_label = "Retarget"
+
+    def draw(self, context):
+        s = map_editor.settings(context)
+        col = self.layout.column()
+        col.prop(s, "character")
+        for target, label, active in (("takes", "Marker takes", "active_take"),
+                                      ("params", "PCA parameters", "active_param")):
+            col.label(text=label)
+            row = col.row()
+            row.template_list("RIGCAST_UL_paths", target, s, target, s, active, rows=3)
+            sub = row.column(align=True)
+            sub.operator("rigcast.path_add", text="", icon="ADD").target = target
+            sub.operator("rigcast.path_remove", text="", icon="REMOVE").target = target
+        if len(s.params):
+            col.prop(s, "basis")
+            col.prop(s, "speaker")
+        col.prop(s, "solver_override")
+        col.prop(s, "output")
+        col.operator("rigcast.retarget", icon="PLAY")
+
+
+classes = (RIGCAST_OT_retarget, RIGCAST_OT_path_add, RIGCAST_OT_path_remove,
+           VIEW3D_PT_rigcast_retarget)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

@@ -1,0 +1,111 @@
+# Shared by the add-on tests (run inside Blender by run_blender.sh): arguments, installing the
+# add-on from its zip, running rigcast, and reading what rigcast wrote without the add-on's code.
+import argparse
+import csv
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+
+import numpy
+
+numpy.bool = bool  # Blender 3.4's glTF importer still uses the removed alias
+
+import bpy  # noqa: E402
+
+
+def args():
+    p = argparse.ArgumentParser()
+    p.add_argument("--zip", required=True)
+    p.add_argument("--rigcast", required=True)
+    p.add_argument("--source", required=True)
+    return p.parse_args(sys.argv[sys.argv.index("--") + 1:])
+
+
+def check(cond, msg):
+    if not cond:
+        raise AssertionError(msg)
+
+
+class TempDir:
+    def __enter__(self):
+        self.path = tempfile.mkdtemp(prefix="rigcast_blender_test_")
+        return self.path
+
+    def __exit__(self, *exc):
+        shutil.rmtree(self.path, ignore_errors=True)
+
+
+def install_addon(a):
+    """Installs and enables the add-on from the zip, as a user would, and points it at rigcast."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.preferences.addon_install(filepath=os.path.abspath(a.zip), overwrite=True)
+    bpy.ops.preferences.addon_enable(module="rigcast_blender")
+    check(hasattr(bpy.ops.rigcast, "assign_vertex"), "add-on did not register its operators")
+    bpy.context.preferences.addons["rigcast_blender"].preferences.rigcast_path = a.rigcast
+
+
+def sample(a, *parts):
+    return os.path.join(a.source, "samples", *parts)
+
+
+def rigcast(a, *argv, expect_ok=True):
+    p = subprocess.run([a.rigcast] + [str(x) for x in argv], capture_output=True, text=True)
+    if expect_ok:
+        check(p.returncode == 0, "rigcast %s failed: %s" % (" ".join(map(str, argv)), p.stderr))
+    return p
+
+
+def take_csv(a, take, tmp):
+    """(summary, rows) of a take through rigcast: info --json and a CSV written by rigcast convert
+    (the shortest text that reads back to the same double). rows[j][marker] = (x, y, z) mm or
+    None."""
+    summary = json.loads(rigcast(a, "info", take, "--json").stdout)
+    out = os.path.join(tmp, "reference.csv")
+    rigcast(a, "convert", take, out)
+    with open(out, newline="") as f:
+        r = csv.reader(f)
+        header = next(r)
+        col = {h: i for i, h in enumerate(header)}
+        rows = []
+        for line in r:
+            frame = {}
+            for n in summary["markers"]:
+                c = [line[col[n + s]] for s in ("_x", "_y", "_z")]
+                frame[n] = None if "" in c else tuple(float(v) for v in c)
+            rows.append(frame)
+    return summary, rows
+
+
+def read_glb(path):
+    """(json, binary chunk) of a GLB."""
+    with open(path, "rb") as f:
+        data = f.read()
+    check(data[:4] == b"glTF", path + ": not a GLB")
+    jlen = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20:20 + jlen])
+    off = 20 + jlen
+    blen = struct.unpack_from("<I", data, off)[0]
+    return doc, data[off + 8:off + 8 + blen]
+
+
+def accessor_floats(doc, binary, index):
+    """An accessor's float32 values as a flat list (tightly packed, as rigcast writes them)."""
+    acc = doc["accessors"][index]
+    check(acc["componentType"] == 5126, "accessor %d is not float" % index)
+    view = doc["bufferViews"][acc["bufferView"]]
+    n = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]] * acc["count"]
+    stride = view.get("byteStride", 0)
+    check(stride in (0, 4 * n // acc["count"]), "strided accessor")
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    return list(struct.unpack_from("<%df" % n, binary, start))
+
+
+def scene_counts():
+    return {"objects": sorted(o.name for o in bpy.data.objects),
+            "actions": sorted(a.name for a in bpy.data.actions),
+            "meshes": len(bpy.data.meshes), "fps": bpy.context.scene.render.fps,
+            "frames": (bpy.context.scene.frame_start, bpy.context.scene.frame_end)}
