@@ -131,9 +131,9 @@ def load_map(s, path, context=None):
     s.stabilize = ",".join(doc.get("stabilize", []))
     rbf = doc.get("rbf", {})
     solver = doc.get("solver", {})
-    if rbf.get("kernel") in dict(KERNELS):
+    if rbf.get("kernel") in {k[0] for k in KERNELS}:
         s.rbf_kernel = rbf["kernel"]
-    if solver.get("type") in dict(SOLVERS):
+    if solver.get("type") in {k[0] for k in SOLVERS}:
         s.solver_type = solver["type"]
     s.l2 = float(solver.get("l2", 0))
     s.l1 = float(solver.get("l1", 0))

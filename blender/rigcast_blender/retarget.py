@@ -8,12 +8,14 @@ import bpy
 from bpy.props import CollectionProperty, EnumProperty, StringProperty
 
 from . import map_editor, result_import, runner
-from .map_editor import SOLVERS, RigcastPath
+from .map_editor import SOLVERS
 
 
 def _paths(op_list, scene_list):
     chosen = op_list if len(op_list) else scene_list
-    return [os.path.abspath(bpy.path.abspath(p.path)) for p in chosen if p.path]
+    # Operator items are {"name": path}; the panel's lists hold RigcastPath.path.
+    paths = [getattr(p, "path", "") or p.name for p in chosen]
+    return [os.path.abspath(bpy.path.abspath(p)) for p in paths if p]
 
 
 def retarget_args(character, map_path, takes, params, basis, speaker, solver, out, report):
@@ -37,8 +39,9 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
     bl_label = "Retarget"
     bl_options = {"REGISTER", "UNDO"}
 
-    takes: CollectionProperty(type=RigcastPath, description="Marker takes (empty: the panel's)")
-    params: CollectionProperty(type=RigcastPath,
+    takes: CollectionProperty(type=bpy.types.OperatorFileListElement,
+                              description="Marker takes, [{\"name\": path}, ...] (empty: the panel's)")
+    params: CollectionProperty(type=bpy.types.OperatorFileListElement,
                                description="PCA parameter files (empty: the panel's)")
     basis: StringProperty(name="Basis", subtype="FILE_PATH", description="Empty: the panel's")
     speaker: StringProperty(name="Speaker", description="Empty: the panel's")

@@ -1,0 +1,166 @@
+# The correspondence editor. (1) A map made with the editor's operators (markers from the
+# neutral take, vertices assigned by index, settings set in the panel) and the same map written
+# by hand (the sample map's settings, every marker on the same vertex) give byte-identical
+# `rigcast retarget` output. (2) Loading and saving the sample map keeps every field, unknown ones
+# included, and the neutral take still names the same file.
+import copy
+import filecmp
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import addon_test_util as u  # noqa: E402
+
+import bpy  # noqa: E402
+
+a = u.args()
+u.install_addon(a)
+character = u.sample(a, "characters", "rocketbox_male_08.glb")
+sample_map = u.sample(a, "characters", "rocketbox_male_08.map.json")
+take = u.sample(a, "animface_cheeks.c3d")
+with open(sample_map) as f:
+    sample = json.load(f)
+
+u.check("FINISHED" in bpy.ops.import_scene.gltf(filepath=character), "character import failed")
+obj = next(o for o in bpy.data.objects if o.type == "MESH" and o.data.name == sample["mesh"])
+info = json.loads(u.rigcast(a, "info", character, "--json").stdout)
+mesh_info = next(m for m in info["meshes"] if m["name"] == sample["mesh"])
+print("map_editor_test: Blender mesh %s: %d vertices, %d faces; rigcast: %d vertices, %d triangles"
+      % (obj.name, len(obj.data.vertices), len(obj.data.polygons), mesh_info["vertices"],
+         mesh_info["triangles"]))
+
+# Vertex i in Blender is vertex i for rigcast (counted across primitives): what "assign the
+# selected vertex" relies on. The importer places a skinned mesh in its armature's frame, so
+# compare after the best affine fit to the file's POSITION accessors: a reordering would leave
+# residuals the size of the head; float noise leaves about 1e-7 of the mesh's size.
+import numpy  # noqa: E402
+
+doc, binary = u.read_glb(character)
+gltf_mesh = next(m for m in doc["meshes"] if m["name"] == sample["mesh"])
+file_positions = []
+for prim in gltf_mesh["primitives"]:
+    file_positions += u.accessor_floats(doc, binary, prim["attributes"]["POSITION"])
+fp = numpy.array(file_positions).reshape(-1, 3)
+bp = numpy.array([v.co[:] for v in obj.data.vertices])
+u.check(fp.shape == bp.shape, "vertex counts differ")
+A = numpy.c_[fp, numpy.ones(len(fp))]
+fit = numpy.linalg.lstsq(A, bp, rcond=None)[0]
+worst = float(numpy.abs(A @ fit - bp).max()) / float(numpy.ptp(bp, axis=0).max())
+print("map_editor_test: Blender vertex i vs the file's vertex i (affine fit): largest residual "
+      "%.3g of the mesh's size" % worst)
+u.check(worst < 1e-5, "Blender's vertex order is not the file's")
+
+# One vertex per sample marker: its vertex, or its surface point's strongest corner (Blender
+# keeps the file's triangle order; any valid vertex would do, both maps use the same one).
+polys = obj.data.polygons
+vertex_of = {}
+for m in sample["markers"]:
+    if "vertex" in m:
+        vertex_of[m["name"]] = m["vertex"]
+    else:
+        corners = polys[m["triangle"]].vertices
+        b = m["barycentric"]
+        vertex_of[m["name"]] = corners[max(range(3), key=lambda i: b[i])]
+
+with u.TempDir() as tmp:
+    # (1) The editor: new map from the neutral take, mesh picked, vertices by index.
+    r = bpy.ops.rigcast.map_new(neutral_take=take, frame=0, drop="Leye_.*|Reye_.*",
+                                mesh_object=obj.name)
+    u.check("FINISHED" in r, "map_new: %s" % r)
+    s = bpy.context.scene.rigcast
+    names = [m.name for m in s.markers]
+    u.check(names == [m["name"] for m in sample["markers"]],
+            "markers from the take: %s" % names)
+    for n in names:
+        u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker=n, vertex=vertex_of[n]),
+                "assign " + n)
+    # The interactive path: a vertex selected in Edit Mode, the marker chosen in the list.
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    import bmesh
+    bm = bmesh.from_edit_mesh(obj.data)
+    bm.verts.ensure_lookup_table()
+    for v in bm.verts:
+        v.select = False
+    pick = vertex_of[names[-1]]
+    bm.verts[pick].select = True
+    bmesh.update_edit_mesh(obj.data)
+    s.markers[-1].vertex = -1
+    s.active_marker = len(names) - 1
+    u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(), "assign the selected vertex")
+    u.check(s.markers[-1].vertex == pick, "selected %d, assigned %d" % (pick, s.markers[-1].vertex))
+    bpy.ops.object.mode_set(mode="OBJECT")
+    s.mesh_unit_mm = sample["mesh_unit_mm"]
+    s.stabilize = ",".join(sample["stabilize"])
+    s.rbf_kernel = sample["rbf"]["kernel"]
+    s.solver_type = sample["solver"]["type"]
+    s.l2 = sample["solver"]["l2"]
+    s.l1 = sample["solver"]["l1"]
+    s.smoothing = sample["solver"]["smoothing"]
+    os.makedirs(os.path.join(tmp, "editor"))
+    os.makedirs(os.path.join(tmp, "hand"))
+    editor_map = os.path.join(tmp, "editor", "map.json")
+    u.check("FINISHED" in bpy.ops.rigcast.map_save(filepath=editor_map), "map_save")
+
+    hand = copy.deepcopy(sample)
+    hand["markers"] = [{"name": m["name"], "vertex": vertex_of[m["name"]]}
+                       for m in sample["markers"]]
+    hand["neutral"]["take"] = take
+    hand_map = os.path.join(tmp, "hand", "map.json")
+    with open(hand_map, "w") as f:
+        json.dump(hand, f, indent=1)
+
+    outs = []
+    for m in (editor_map, hand_map):
+        out = os.path.join(os.path.dirname(m), "out.glb")
+        u.rigcast(a, "retarget", "--character", character, "--map", m, "--markers", take,
+                  "--out", out)
+        outs.append(out)
+    same = filecmp.cmp(outs[0], outs[1], shallow=False)
+    print("map_editor_test: editor map vs hand-written map: %d and %d bytes, %s"
+          % (os.path.getsize(outs[0]), os.path.getsize(outs[1]),
+             "identical" if same else "DIFFERENT"))
+    u.check(same, "retarget output differs between the editor's map and the hand-written one")
+    with open(editor_map) as f:
+        written = json.load(f)
+    u.check(os.path.normpath(os.path.join(tmp, "editor", written["neutral"]["take"])) ==
+            os.path.normpath(take), "neutral take %s" % written["neutral"]["take"])
+
+    # (2) Round trip: the sample map plus fields rigcast does not know, loaded and saved
+    # elsewhere, comes back equal; only the neutral take's relative path is rewritten.
+    extended = copy.deepcopy(sample)
+    extended["x_studio"] = {"reviewed_by": "someone", "tags": [1, 2.5, None]}
+    extended["markers"][0]["x_note"] = "checked"
+    extended["markers"][1]["x_weight"] = 0.123456789012345
+    extended["solver"]["x_future"] = {"mode": 3}
+    extended["neutral"]["x_hint"] = True
+    # Laid out as the sample is (map in characters/, take one folder up).
+    src = os.path.join(tmp, "src", "characters", "map.json")
+    os.makedirs(os.path.dirname(src))
+    os.symlink(take, os.path.join(tmp, "src", os.path.basename(take)))
+    with open(src, "w") as f:
+        json.dump(extended, f)
+    u.check("FINISHED" in bpy.ops.rigcast.map_load(filepath=src), "map_load")
+    u.check(s.mesh_object == obj, "map_load did not pick the mesh %s" % sample["mesh"])
+    saved = os.path.join(tmp, "roundtrip", "map.json")
+    os.makedirs(os.path.dirname(saved))
+    u.check("FINISHED" in bpy.ops.rigcast.map_save(filepath=saved), "map_save")
+    with open(saved) as f:
+        back = json.load(f)
+    u.check(os.path.normpath(os.path.join(os.path.dirname(saved), back["neutral"]["take"])) ==
+            os.path.normpath(os.path.join(os.path.dirname(src), sample["neutral"]["take"])),
+            "neutral take %s" % back["neutral"]["take"])
+    back["neutral"]["take"] = extended["neutral"]["take"]
+    u.check(back == extended, "round trip changed the map:\n%s\n%s"
+            % (json.dumps(back, sort_keys=True)[:2000], json.dumps(extended, sort_keys=True)[:2000]))
+    # An edit keeps the marker's own unknown fields and drops only its old surface point.
+    bpy.ops.rigcast.assign_vertex(marker=sample["markers"][1]["name"], vertex=7)
+    u.check("FINISHED" in bpy.ops.rigcast.map_save(filepath=saved), "map_save")
+    with open(saved) as f:
+        edited = json.load(f)["markers"][1]
+    u.check(edited == {"name": sample["markers"][1]["name"], "vertex": 7,
+                       "x_weight": 0.123456789012345}, "edited marker: %s" % edited)
+    print("map_editor_test: round trip kept %d top-level fields and the unknown ones"
+          % len(back))
+print("map_editor_test: OK")
