@@ -2,6 +2,7 @@
 # files) and imports the result. Nothing in the scene changes until rigcast has succeeded; when
 # it fails its message is shown as written.
 import os
+import shutil
 import tempfile
 
 import bpy
@@ -80,9 +81,11 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
             try:
                 missing = map_editor.save_map(s, map_path, remember=False)
             except OSError as e:
+                shutil.rmtree(tmp, ignore_errors=True)
                 self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
             if missing:
+                shutil.rmtree(tmp, ignore_errors=True)
                 self.report({"ERROR"}, "%d marker(s) without a point: %s"
                             % (len(missing), ", ".join(missing)))
                 return {"CANCELLED"}
@@ -94,13 +97,20 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
             wm.progress_update(90)
             layout, _, _ = result_import.import_result(context, out)
         except runner.RigcastError as e:
+            shutil.rmtree(tmp, ignore_errors=True)
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         except (OSError, ValueError, RuntimeError) as e:
+            shutil.rmtree(tmp, ignore_errors=True)
             self.report({"ERROR"}, "%s: %s" % (out, e))
             return {"CANCELLED"}
         finally:
             wm.progress_end()
+        for name in ("map.json", "report.json"):  # the result itself stays for the user
+            if os.path.exists(os.path.join(tmp, name)):
+                os.remove(os.path.join(tmp, name))
+        if not os.listdir(tmp):
+            os.rmdir(tmp)
         for line in runner.warnings(stderr):
             self.report({"WARNING"}, line)
         for line in stdout.splitlines():  # per clip: frames, fit error, jitter
