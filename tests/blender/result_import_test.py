@@ -81,4 +81,25 @@ with u.TempDir() as tmp:
                                largest, worst))
     u.check(largest > 0.05, "the clips barely move the face (largest weight %g)" % largest)
     u.check(worst < 1e-4, "weights differ by %g" % worst)
+
+    # Bones driven too (hybrid: the jaw, then shapes): per clip an armature action and a
+    # shape-key action, each datablock with one track whose strips have the same frame ranges.
+    bpy.ops.wm.read_homefile(use_empty=True)
+    result = bpy.ops.rigcast.retarget(
+        takes=[{"name": t} for t in takes], map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
+        character=u.sample(a, "characters", "rocketbox_male_08.glb"), solver="hybrid",
+        out=os.path.join(tmp, "hybrid.glb"))
+    u.check("FINISHED" in result, "hybrid retarget failed: %s" % result)
+    u.check(len(bpy.data.actions) == 4, "hybrid: %s" % [x.name for x in bpy.data.actions])
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    mesh = next(o for o in bpy.data.objects if o.type == "MESH" and o.data.shape_keys and
+                o.data.shape_keys.animation_data)
+    ranges = []
+    for idb in (arm, mesh.data.shape_keys):
+        ad = idb.animation_data
+        u.check(ad.action is None and len(ad.nla_tracks) == 1, "%s: tracks" % idb.name)
+        ranges.append([(st.name, st.frame_start, st.frame_end) for st in ad.nla_tracks[0].strips])
+    want = [(c[0], float(b), float(b + c[1] - 1)) for c, b in zip(clips, (1, 1 + clips[0][1]))]
+    u.check(ranges == [want, want], "hybrid strips %s, expected %s" % (ranges, want))
+    print("result_import_test: hybrid: armature and shape-key strips %s" % want)
 print("result_import_test: OK")
