@@ -54,21 +54,17 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
                          + SOLVERS, default="PANEL")
     out: StringProperty(name="Output", subtype="FILE_PATH", description="Empty: the panel's")
 
-    def execute(self, context):
+    def _prepare(self, context):
+        """(rigcast arguments, temp folder, output path); raises _Cancel."""
         s = map_editor.settings(context)
         character = self.character or s.character  # the scene is left as it is until success
         takes = _paths(self.takes, s.takes)
         params = _paths(self.params, s.params)
-        basis = self.basis or s.basis
-        speaker = self.speaker or s.speaker
         if not character:
-            self.report({"ERROR"}, "choose the character file")
-            return {"CANCELLED"}
+            raise _Cancel("choose the character file")
         if not takes and not params:
-            self.report({"ERROR"}, "choose marker takes or PCA parameter files")
-            return {"CANCELLED"}
+            raise _Cancel("choose marker takes or PCA parameter files")
         solver = s.solver_override if self.solver == "PANEL" else self.solver
-        wm = context.window_manager
         tmp = tempfile.mkdtemp(prefix="rigcast_retarget_")
         out = os.path.abspath(bpy.path.abspath(self.out or s.output or
                                                os.path.join(tmp, "result.glb")))
@@ -82,30 +78,24 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
                 missing = map_editor.save_map(s, map_path, remember=False)
             except OSError as e:
                 shutil.rmtree(tmp, ignore_errors=True)
-                self.report({"ERROR"}, str(e))
-                return {"CANCELLED"}
+                raise _Cancel(str(e))
             if missing:
                 shutil.rmtree(tmp, ignore_errors=True)
-                self.report({"ERROR"}, "%d marker(s) without a point: %s"
-                            % (len(missing), ", ".join(missing)))
-                return {"CANCELLED"}
-        args = retarget_args(character, map_path, takes, params, basis, speaker, solver, out,
+                raise _Cancel("%d marker(s) without a point: %s"
+                              % (len(missing), ", ".join(missing)))
+        args = retarget_args(character, map_path, takes, params, self.basis or s.basis,
+                             self.speaker or s.speaker, solver, out,
                              os.path.join(tmp, "report.json"))
-        wm.progress_begin(0, 100)
+        return args, tmp, out
+
+    def _finish(self, context, tmp, out, stdout, stderr):
+        """Imports the result after rigcast succeeded."""
         try:
-            stdout, stderr = runner.run(args, progress=runner.progress_ticker(wm, 90))
-            wm.progress_update(90)
             layout, _, _ = result_import.import_result(context, out)
-        except runner.RigcastError as e:
-            shutil.rmtree(tmp, ignore_errors=True)
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
         except (OSError, ValueError, RuntimeError) as e:
             shutil.rmtree(tmp, ignore_errors=True)
             self.report({"ERROR"}, "%s: %s" % (out, e))
             return {"CANCELLED"}
-        finally:
-            wm.progress_end()
         for name in ("map.json", "report.json"):  # the result itself stays for the user
             if os.path.exists(os.path.join(tmp, name)):
                 os.remove(os.path.join(tmp, name))
@@ -118,6 +108,73 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
                 self.report({"INFO"}, line)
         self.report({"INFO"}, "%d clip(s) imported from %s" % (len(layout), out))
         return {"FINISHED"}
+
+    def _fail(self, tmp, message):
+        shutil.rmtree(tmp, ignore_errors=True)
+        self.report({"ERROR"}, message)
+        return {"CANCELLED"}
+
+    def execute(self, context):
+        # Scripts (and redo): run rigcast to the end, then import.
+        try:
+            args, tmp, out = self._prepare(context)
+        except _Cancel as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        try:
+            stdout, stderr = runner.run(args, progress=runner.progress_ticker(wm, 90))
+        except runner.RigcastError as e:
+            return self._fail(tmp, str(e))
+        finally:
+            wm.progress_end()
+        return self._finish(context, tmp, out, stdout, stderr)
+
+    def invoke(self, context, event):
+        # From the UI: rigcast runs in the background while Blender stays responsive; the status
+        # bar shows the time it has been running.
+        try:
+            args, self._tmp, self._out = self._prepare(context)
+            self._job = runner.Job(args)
+        except (_Cancel, runner.RigcastError) as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.2, window=context.window)
+        wm.progress_begin(0, 100)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._job.kill()
+            self._end_modal(context)
+            return self._fail(self._tmp, "rigcast retarget cancelled")
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        wm = context.window_manager
+        wm.progress_update(min(90, self._job.elapsed()))
+        context.workspace.status_text_set("rigcast retarget: %.0f s (Esc cancels)"
+                                          % self._job.elapsed())
+        if self._job.running():
+            return {"RUNNING_MODAL"}
+        self._end_modal(context)
+        try:
+            stdout, stderr = self._job.result()
+        except runner.RigcastError as e:
+            return self._fail(self._tmp, str(e))
+        return self._finish(context, self._tmp, self._out, stdout, stderr)
+
+    def _end_modal(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+
+class _Cancel(Exception):
+    pass
 
 
 class RIGCAST_OT_path_add(bpy.types.Operator):

@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import subprocess
+import tempfile
 import time
 
 import bpy
@@ -52,6 +53,43 @@ def run(args, progress=None):
         text = err.strip() or out.strip() or ("rigcast exited with code %d" % proc.returncode)
         raise RigcastError(text)
     return out, err
+
+
+class Job:
+    """rigcast running in the background (for modal operators). Output goes to temp files, so
+    a chatty run cannot fill a pipe and stall."""
+
+    def __init__(self, args):
+        cmd = [executable()] + [str(a) for a in args]
+        self._out = tempfile.TemporaryFile()
+        self._err = tempfile.TemporaryFile()
+        self._t0 = time.monotonic()
+        try:
+            self._proc = subprocess.Popen(cmd, stdout=self._out, stderr=self._err)
+        except OSError as e:
+            raise RigcastError("could not run %s: %s" % (cmd[0], e))
+
+    def running(self):
+        return self._proc.poll() is None
+
+    def elapsed(self):
+        return time.monotonic() - self._t0
+
+    def kill(self):
+        self._proc.kill()
+        self._proc.wait()
+
+    def result(self):
+        """(stdout, stderr) once finished; raises RigcastError as run() does."""
+        self._proc.wait()
+        self._out.seek(0)
+        self._err.seek(0)
+        out = self._out.read().decode("utf-8", "replace")
+        err = self._err.read().decode("utf-8", "replace")
+        if self._proc.returncode != 0:
+            raise RigcastError(err.strip() or out.strip() or
+                               "rigcast exited with code %d" % self._proc.returncode)
+        return out, err
 
 
 def warnings(stderr):

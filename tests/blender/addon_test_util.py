@@ -109,3 +109,50 @@ def scene_counts():
             "actions": sorted(a.name for a in bpy.data.actions),
             "meshes": len(bpy.data.meshes), "fps": bpy.context.scene.render.fps,
             "frames": (bpy.context.scene.frame_start, bpy.context.scene.frame_end)}
+
+
+class _Layout:
+    """Stands in for UILayout when there is no window: checks that every property, operator
+    and list a panel draws exists."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def __setattr__(self, k, v):
+        object.__setattr__(self, k, v)
+
+    def column(self, **kw):
+        return _Layout(self.log)
+
+    row = box = column
+
+    def label(self, text="", icon="NONE"):
+        self.log.append(("label", text))
+
+    def prop(self, data, name, **kw):
+        check(name in data.bl_rna.properties, "panel draws a missing property %s" % name)
+        self.log.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        mod, op = idname.split(".")
+        check(hasattr(getattr(bpy.ops, mod), op), "panel draws a missing operator %s" % idname)
+        self.log.append(("operator", idname))
+        return _Layout(self.log)
+
+    def template_list(self, list_type, list_id, data, prop, active_data, active_prop, **kw):
+        ul = getattr(bpy.types, list_type)
+        check(prop in data.bl_rna.properties and active_prop in active_data.bl_rna.properties,
+              "template_list %s.%s" % (list_type, prop))
+        for i, item in enumerate(getattr(data, prop)):
+            ul.draw_item(ul, bpy.context, _Layout(self.log), data, item, 0, active_data,
+                         active_prop, i)
+        self.log.append(("list", list_type))
+
+
+def draw_panels(*panel_names):
+    """Runs the panels' draw() against _Layout; returns what they drew."""
+    log = []
+    for name in panel_names:
+        cls = getattr(bpy.types, name)
+        cls.draw(type("P", (), {"layout": _Layout(log)})(), bpy.context)
+    return log

@@ -161,6 +161,12 @@ with u.TempDir() as tmp:
         edited = json.load(f)["markers"][1]
     u.check(edited == {"name": sample["markers"][1]["name"], "vertex": 7,
                        "x_weight": 0.123456789012345}, "edited marker: %s" % edited)
+    # The side panels draw (no window here: against a stand-in layout), a marker without a
+    # point is shown as such.
+    bpy.ops.rigcast.clear_marker(marker=sample["markers"][2]["name"])
+    drawn = u.draw_panels("VIEW3D_PT_rigcast_map", "VIEW3D_PT_rigcast_retarget")
+    u.check(("label", "1 of %d markers without a point" % len(sample["markers"])) in drawn and
+            ("label", "no point") in drawn, "unassigned marker not shown: %s" % drawn[:20])
     print("map_editor_test: round trip kept %d top-level fields and the unknown ones"
           % len(back))
 print("map_editor_test: OK")
