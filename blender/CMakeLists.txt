@@ -1,7 +1,9 @@
 # The Blender add-on as an installable zip: build/blender/rigcast_blender.zip holds
-# rigcast_blender/*.py (Edit > Preferences > Add-ons > Install...).
+# rigcast_blender/*.py and the 4.2+ extension manifest (Edit > Preferences > Add-ons >
+# Install...).
 file(GLOB addon_sources CONFIGURE_DEPENDS
-     RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/rigcast_blender/*.py")
+     RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/rigcast_blender/*.py"
+     "${CMAKE_CURRENT_SOURCE_DIR}/rigcast_blender/blender_manifest.toml")
 set(RIGCAST_BLENDER_ZIP "${CMAKE_CURRENT_BINARY_DIR}/rigcast_blender.zip"
     CACHE INTERNAL "The Blender add-on zip")
 add_custom_command(

@@ -89,7 +89,11 @@ def import_take(context, path, up_axis="Y", marker_size=0.005):
         action = bpy.data.actions.new(take_name + "_" + name)
         empty.animation_data_create().action = action
         for a in range(3):
-            fc = action.fcurves.new("location", index=a, action_group=name)
+            if hasattr(action, "fcurve_ensure_for_datablock"):  # 4.4+: slotted actions
+                fc = action.fcurve_ensure_for_datablock(empty, "location", index=a,
+                                                        group_name=name)
+            else:
+                fc = action.fcurves.new("location", index=a, action_group=name)
             fc.keyframe_points.add(len(keys))
             co = [0.0] * (2 * len(keys))
             co[0::2] = [k[0] for k in keys]
