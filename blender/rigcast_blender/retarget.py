@@ -41,7 +41,8 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     takes: CollectionProperty(type=bpy.types.OperatorFileListElement,
-                              description="Marker takes, [{\"name\": path}, ...] (empty: the panel's)")
+                              description="Marker takes, [{\"name\": path}, ...] "
+                                          "(empty: the panel's)")
     params: CollectionProperty(type=bpy.types.OperatorFileListElement,
                                description="PCA parameter files (empty: the panel's)")
     basis: StringProperty(name="Basis", subtype="FILE_PATH", description="Empty: the panel's")

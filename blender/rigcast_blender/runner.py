@@ -20,12 +20,13 @@ def executable():
     if path:
         path = bpy.path.abspath(path)
         if not os.path.isfile(path):
-            raise RigcastError("rigcast executable not found: %s (set it in the add-on's preferences)"
-                               % path)
+            raise RigcastError("rigcast executable not found: %s "
+                               "(set it in the add-on's preferences)" % path)
         return path
     found = shutil.which("rigcast")
     if not found:
-        raise RigcastError("rigcast executable not found on PATH (set it in the add-on's preferences)")
+        raise RigcastError("rigcast executable not found on PATH "
+                           "(set it in the add-on's preferences)")
     return found
 
 

@@ -153,7 +153,8 @@ with u.TempDir() as tmp:
             "neutral take %s" % back["neutral"]["take"])
     back["neutral"]["take"] = extended["neutral"]["take"]
     u.check(back == extended, "round trip changed the map:\n%s\n%s"
-            % (json.dumps(back, sort_keys=True)[:2000], json.dumps(extended, sort_keys=True)[:2000]))
+            % (json.dumps(back, sort_keys=True)[:2000],
+               json.dumps(extended, sort_keys=True)[:2000]))
     # An edit keeps the marker's own unknown fields and drops only its old surface point.
     bpy.ops.rigcast.assign_vertex(marker=sample["markers"][1]["name"], vertex=7)
     u.check("FINISHED" in bpy.ops.rigcast.map_save(filepath=saved), "map_save")

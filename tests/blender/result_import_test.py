@@ -17,7 +17,8 @@ takes = [u.sample(a, "animface_cheeks.c3d"), u.sample(a, "animface_eyebrows.c3d"
 with u.TempDir() as tmp:
     out = os.path.join(tmp, "result.glb")
     result = bpy.ops.rigcast.retarget(
-        takes=[{"name": t} for t in takes], map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
+        takes=[{"name": t} for t in takes],
+        map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
         character=u.sample(a, "characters", "rocketbox_male_08.glb"), out=out)
     u.check("FINISHED" in result, "retarget failed: %s" % result)
 
@@ -86,7 +87,8 @@ with u.TempDir() as tmp:
     # shape-key action, each datablock with one track whose strips have the same frame ranges.
     bpy.ops.wm.read_homefile(use_empty=True)
     result = bpy.ops.rigcast.retarget(
-        takes=[{"name": t} for t in takes], map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
+        takes=[{"name": t} for t in takes],
+        map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
         character=u.sample(a, "characters", "rocketbox_male_08.glb"), solver="hybrid",
         out=os.path.join(tmp, "hybrid.glb"))
     u.check("FINISHED" in result, "hybrid retarget failed: %s" % result)

@@ -45,7 +45,8 @@ with u.TempDir() as tmp:
         else:
             raise AssertionError("%s: retarget did not fail: %s" % (label, r))
         print("retarget_failure_test: %s: Blender shows %r" % (label, shown))
-        u.check(expected in shown, "%s: rigcast said %r, Blender shows %r" % (label, expected, shown))
+        u.check(expected in shown,
+                "%s: rigcast said %r, Blender shows %r" % (label, expected, shown))
         after = u.scene_counts()
         u.check(after == before, "%s: scene changed:\n%s\n%s" % (label, before, after))
 
