@@ -300,6 +300,32 @@ class RIGCAST_OT_map_new(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class RIGCAST_OT_neutral_from_scene(bpy.types.Operator):
+    """Neutral take and frame from the active imported take (or one of its markers) at the
+    current frame"""
+
+    bl_idname = "rigcast.neutral_from_scene"
+    bl_label = "Neutral from scene"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        obj = context.active_object
+        while obj is not None and "rigcast_take" not in obj:
+            obj = obj.parent
+        if obj is None:
+            self.report({"ERROR"}, "make a take imported with rigcast (or a marker) active")
+            return {"CANCELLED"}
+        s = settings(context)
+        frame = context.scene.frame_current - int(obj.get("rigcast_first_frame", 1))
+        if frame < 0:
+            self.report({"ERROR"}, "frame %d is before the take's first frame"
+                        % context.scene.frame_current)
+            return {"CANCELLED"}
+        s.neutral_take = obj["rigcast_take"]
+        s.neutral_frame = frame  # 0-based in the map, as rigcast counts
+        return {"FINISHED"}
+
+
 class RIGCAST_OT_map_load(bpy.types.Operator):
     """Load a rigcast correspondence map (JSON)"""
 
@@ -494,7 +520,9 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
         col.prop(s, "mesh_name")
         col.prop(s, "mesh_unit_mm")
         col.prop(s, "neutral_take")
-        col.prop(s, "neutral_frame")
+        row = col.row(align=True)
+        row.prop(s, "neutral_frame")
+        row.operator("rigcast.neutral_from_scene", text="", icon="EYEDROPPER")
         row = col.row(align=True)
         row.operator("rigcast.map_new", icon="FILE_NEW")
         row.operator("rigcast.map_load", icon="FILEBROWSER")
@@ -522,7 +550,8 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
         box.prop(s, "smoothing")
 
 
-classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new, RIGCAST_OT_map_load,
+classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new,
+           RIGCAST_OT_neutral_from_scene, RIGCAST_OT_map_load,
            RIGCAST_OT_map_save, RIGCAST_OT_assign_vertex, RIGCAST_OT_assign_surface_point,
            RIGCAST_OT_clear_marker, RIGCAST_OT_select_marker_vertex, RIGCAST_UL_markers,
            RIGCAST_UL_paths, VIEW3D_PT_rigcast_map)

@@ -72,6 +72,7 @@ def import_take(context, path, up_axis="Y", marker_size=0.005):
     root.empty_display_size = 0.05
     root["rigcast_take"] = os.path.abspath(path)
     root["rigcast_up_axis"] = up_axis
+    root["rigcast_first_frame"] = first
     collection.objects.link(root)
 
     for i, name in enumerate(names):

@@ -64,6 +64,16 @@ for m in sample["markers"]:
         vertex_of[m["name"]] = corners[max(range(3), key=lambda i: b[i])]
 
 with u.TempDir() as tmp:
+    # The neutral from an imported take at the scene's current frame (0-based in the map).
+    bpy.ops.import_scene.rigcast_take(filepath=take)
+    root = bpy.data.objects[os.path.splitext(os.path.basename(take))[0]]
+    bpy.context.view_layer.objects.active = root.children[0]
+    bpy.context.scene.frame_set(bpy.context.scene.frame_start + 5)
+    u.check("FINISHED" in bpy.ops.rigcast.neutral_from_scene(), "neutral_from_scene")
+    s = bpy.context.scene.rigcast
+    u.check((os.path.normpath(s.neutral_take), s.neutral_frame) == (os.path.normpath(take), 5),
+            "neutral %s frame %d" % (s.neutral_take, s.neutral_frame))
+
     # (1) The editor: new map from the neutral take, mesh picked, vertices by index.
     r = bpy.ops.rigcast.map_new(neutral_take=take, frame=0, drop="Leye_.*|Reye_.*",
                                 mesh_object=obj.name)
