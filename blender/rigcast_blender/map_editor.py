@@ -255,6 +255,29 @@ def _selected_vertex(context, s):
     return sel[0]
 
 
+_file_vertex_counts = {}  # (character path, mtime) -> {mesh name: vertices}, from rigcast info
+
+
+def _check_vertex_numbering(s, obj):
+    """Vertex numbers mean the file's: refuse when Blender's mesh cannot have the same ones
+    (e.g. the importer dropped unused vertices). Needs the character file; silent without."""
+    path = os.path.abspath(bpy.path.abspath(s.character)) if s.character else ""
+    if not path or not os.path.isfile(path) or obj is None:
+        return
+    key = (path, os.path.getmtime(path))
+    if key not in _file_vertex_counts:
+        meshes = runner.info(path).get("meshes", [])
+        _file_vertex_counts[key] = {m["name"]: m["vertices"] for m in meshes}
+    counts = _file_vertex_counts[key]
+    name = s.mesh_name
+    if name.isdigit() and name not in counts and int(name) < len(counts):
+        name = list(counts)[int(name)]
+    if name in counts and counts[name] != len(obj.data.vertices):
+        raise ValueError("%s has %d vertices in Blender, mesh '%s' of %s has %d: vertex numbers "
+                         "would not match the file's" % (obj.name, len(obj.data.vertices), name,
+                                                         os.path.basename(path), counts[name]))
+
+
 def _marker_arg(s, name):
     if not name:
         if not (0 <= s.active_marker < len(s.markers)):
@@ -400,7 +423,8 @@ class RIGCAST_OT_assign_vertex(bpy.types.Operator):
         try:
             m = _marker_arg(s, self.marker)
             v = self.vertex if self.vertex >= 0 else _selected_vertex(context, s)
-        except ValueError as e:
+            _check_vertex_numbering(s, s.mesh_object)
+        except (ValueError, runner.RigcastError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         obj = s.mesh_object

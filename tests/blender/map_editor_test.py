@@ -79,9 +79,23 @@ with u.TempDir() as tmp:
                                 mesh_object=obj.name)
     u.check("FINISHED" in r, "map_new: %s" % r)
     s = bpy.context.scene.rigcast
+    s.character = character  # lets the editor check Blender's vertex count against the file's
     names = [m.name for m in s.markers]
     u.check(names == [m["name"] for m in sample["markers"]],
             "markers from the take: %s" % names)
+    # A Blender mesh whose vertices cannot be the file mesh's is refused, not silently used.
+    tri = bpy.data.meshes.new("NotTheHead")
+    tri.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    other = bpy.data.objects.new("NotTheHead", tri)
+    bpy.context.scene.collection.objects.link(other)
+    s.mesh_object, s.mesh_name = other, sample["mesh"]
+    try:
+        bpy.ops.rigcast.assign_vertex(marker=names[0], vertex=0)
+        raise AssertionError("assigned a vertex of %s as one of %s" % (other.name, obj.name))
+    except RuntimeError as e:
+        print("map_editor_test: wrong mesh refused: %s" % str(e).strip())
+    s.mesh_object = obj
+    bpy.data.objects.remove(other)
     for n in names:
         u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker=n, vertex=vertex_of[n]),
                 "assign " + n)
