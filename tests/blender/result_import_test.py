@@ -1,7 +1,8 @@
 # The retarget operator on the two sample takes with the sample map: rigcast writes a 2-clip
 # glTF, the add-on imports it as 2 actions on 2 NLA strips played one after the other, and what
 # Blender evaluates on the shape keys equals the weights in the file (read here with json +
-# struct, not by the add-on or Blender's importer).
+# struct, not by the add-on or Blender's importer). Then bones (hybrid) and PCA parameters.
+import json
 import os
 import sys
 
@@ -13,6 +14,8 @@ import bpy  # noqa: E402
 a = u.args()
 u.install_addon(a)
 takes = [u.sample(a, "animface_cheeks.c3d"), u.sample(a, "animface_eyebrows.c3d")]
+with open(u.sample(a, "characters", "rocketbox_male_08.map.json")) as f:
+    sample_map = json.load(f)
 
 with u.TempDir() as tmp:
     out = os.path.join(tmp, "result.glb")
@@ -104,4 +107,28 @@ with u.TempDir() as tmp:
     want = [(c[0], float(b), float(b + c[1] - 1)) for c, b in zip(clips, (1, 1 + clips[0][1]))]
     u.check(ranges == [want, want], "hybrid strips %s, expected %s" % (ranges, want))
     print("result_import_test: hybrid: armature and shape-key strips %s" % want)
+
+    # PCA parameters (the synthesizer path): a basis from both takes, the cheeks take projected,
+    # retargeted from the parameters with the basis and a speaker's mean.
+    basis, params = os.path.join(tmp, "basis.json"), os.path.join(tmp, "cheeks_k33.f32")
+    u.rigcast(a, "pca", "fit", "--speaker", "cheeks=" + takes[0], "--speaker",
+              "eyebrows=" + takes[1], "--stabilize", ",".join(sample_map["stabilize"]),
+              "--drop", "Leye_.*|Reye_.*", "--out", basis)
+    u.rigcast(a, "pca", "project", "--basis", basis, "--markers", takes[0], "--k", "33",
+              "--out", params)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    out = os.path.join(tmp, "pca.glb")
+    result = bpy.ops.rigcast.retarget(
+        params=[{"name": params}], basis=basis, speaker="cheeks",
+        map=u.sample(a, "characters", "rocketbox_male_08.map.json"),
+        character=u.sample(a, "characters", "rocketbox_male_08.glb"), out=out)
+    u.check("FINISHED" in result, "retarget from parameters failed: %s" % result)
+    pdoc = u.read_glb(out)[0]
+    frames = pdoc["accessors"][pdoc["animations"][0]["samplers"][0]["input"]]["count"]
+    strips = [st for o in bpy.data.shape_keys if o.animation_data
+              for tr in o.animation_data.nla_tracks for st in tr.strips]
+    u.check(len(bpy.data.actions) == 1 and [(st.frame_start, st.frame_end) for st in strips] ==
+            [(1, frames)], "from parameters: %s" % [(st.name, st.frame_start, st.frame_end)
+                                                     for st in strips])
+    print("result_import_test: from PCA parameters: 1 clip, %d frames" % frames)
 print("result_import_test: OK")
