@@ -69,6 +69,9 @@ class RigcastSettings(bpy.types.PropertyGroup):
     stabilize: StringProperty(name="Stabilize", description="Comma-separated stable markers")
     rbf_kernel: EnumProperty(name="RBF kernel", items=KERNELS, default="linear")
     solver_type: EnumProperty(name="Solver", items=SOLVERS, default="blendshape")
+    # The enums as loaded: a file value the enums do not list is kept unless the user picks one.
+    loaded_kernel: StringProperty(options={"HIDDEN"})
+    loaded_solver_type: StringProperty(options={"HIDDEN"})
     l2: FloatProperty(name="L2", default=0.0, min=0.0, precision=6)
     l1: FloatProperty(name="L1", default=0.0, min=0.0, precision=6)
     smoothing: FloatProperty(name="Smoothing", default=0.0, min=0.0, precision=6)
@@ -135,6 +138,7 @@ def load_map(s, path, context=None):
         s.rbf_kernel = rbf["kernel"]
     if solver.get("type") in {k[0] for k in SOLVERS}:
         s.solver_type = solver["type"]
+    s.loaded_kernel, s.loaded_solver_type = s.rbf_kernel, s.solver_type
     s.l2 = float(solver.get("l2", 0))
     s.l1 = float(solver.get("l1", 0))
     s.smoothing = float(solver.get("smoothing", 0))
@@ -158,6 +162,7 @@ def new_map(s, neutral_take, frame=0, drop=""):
     s.neutral_frame = frame
     s.stabilize = ""
     s.rbf_kernel, s.solver_type = "linear", "blendshape"
+    s.loaded_kernel = s.loaded_solver_type = ""
     s.l2 = s.l1 = s.smoothing = 0.0
     s.markers.clear()
     for n in names:
@@ -206,11 +211,13 @@ def map_document(s, map_dir):
     stab = [x.strip() for x in s.stabilize.split(",") if x.strip()]
     _put(doc, "stabilize", stab, [])
     rbf = dict(doc.get("rbf", {}))
-    _put(rbf, "kernel", s.rbf_kernel, "linear")
+    if not ("kernel" in rbf and s.rbf_kernel == s.loaded_kernel):
+        _put(rbf, "kernel", s.rbf_kernel, "linear")
     if rbf:
         doc["rbf"] = rbf
     solver = dict(doc.get("solver", {}))
-    _put(solver, "type", s.solver_type, "blendshape")
+    if not ("type" in solver and s.solver_type == s.loaded_solver_type):
+        _put(solver, "type", s.solver_type, "blendshape")
     for key in ("l2", "l1", "smoothing"):
         value = getattr(s, key)
         _put(solver, key, _number(solver.get(key), value) if key in solver else

@@ -158,6 +158,7 @@ with u.TempDir() as tmp:
     extended["markers"][0]["x_note"] = "checked"
     extended["markers"][1]["x_weight"] = 0.123456789012345
     extended["solver"]["x_future"] = {"mode": 3}
+    extended["rbf"]["kernel"] = "x_future_kernel"  # a value the editor's list does not have
     extended["neutral"]["x_hint"] = True
     # Laid out as the sample is (map in characters/, take one folder up).
     src = os.path.join(tmp, "src", "characters", "map.json")
