@@ -1,6 +1,7 @@
 # A failing retarget (the map names a marker the take lacks): the operator reports rigcast's own
 # message as an error and the scene is left as it was (same objects, actions, meshes, rate and
 # frame range), both with a map file and with the editor's current map.
+# Also the background job behind the Retarget button.
 import copy
 import json
 import os
@@ -56,4 +57,24 @@ with u.TempDir() as tmp:
     bpy.ops.rigcast.map_load(filepath=bad_map)
     before = u.scene_counts()
     expect_failure("editor map", message.split(bad_map, 1)[1])
+
+    # The background job the Retarget button polls (the modal path needs a window, which
+    # headless Blender has not): the same message, and output as run() gives it.
+    import time
+    from rigcast_blender import runner
+
+    job = runner.Job(["retarget", "--character", character, "--map", bad_map, "--markers", take,
+                      "--out", os.path.join(tmp, "job.glb")])
+    while job.running():
+        time.sleep(0.05)
+    try:
+        job.result()
+        raise AssertionError("the job did not fail")
+    except runner.RigcastError as e:
+        u.check(str(e) == message, "job: %r, rigcast: %r" % (str(e), message))
+    job = runner.Job(["info", take, "--json"])
+    while job.running():
+        time.sleep(0.05)
+    u.check(json.loads(job.result()[0])["markers"] == json.loads(
+        u.rigcast(a, "info", take, "--json").stdout)["markers"], "job output")
 print("retarget_failure_test: OK")
