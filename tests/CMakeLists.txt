@@ -40,3 +40,14 @@ if(CLANG_FORMAT)
            COMMAND sh -c "find io pca retarget cli tests bench fuzz -name '*.cpp' -o -name '*.h' | xargs '${CLANG_FORMAT}' --dry-run -Werror"
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
+
+# The Blender add-on, installed from its zip into headless Blender (tests/blender/*_test.py);
+# skipped with a message when Blender is missing, failed when it is missing under CI.
+foreach(t take_import map_editor result_import retarget_failure)
+  add_test(NAME blender_addon_${t}
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender.sh
+                   ${CMAKE_CURRENT_SOURCE_DIR}/blender/${t}_test.py
+                   --zip ${RIGCAST_BLENDER_ZIP} --rigcast $<TARGET_FILE:rigcast>
+                   --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endforeach()
