@@ -37,7 +37,7 @@ class BlendshapeRigSolver final : public RigSolver {
     report.max_error_mm = r.max_error_mm * mm;
     report.jitter = r.jitter;
     report.frames = static_cast<int>(w.cols());
-    weight_channels(binding_, w, clip);
+    weight_channels(binding_, std::move(w), clip);
     return Status::Ok();
   }
 
@@ -110,28 +110,34 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
   return std::move(*solver);
 }
 
-void weight_channels(const RigBinding& b, const Eigen::MatrixXd& w, AnimationClip& clip) {
+void weight_channels(const RigBinding& b, Eigen::MatrixXd&& w, AnimationClip& clip) {
   const Character& c = *b.character;
   const CharacterMesh& mesh = c.meshes[b.mesh];
   std::unordered_map<std::string, int> row;
   for (size_t i = 0; i < mesh.targets.size(); ++i)
     row.emplace(mesh.targets[i].name, static_cast<int>(i));
+  // The other meshes' rows first, then w itself moves into the bound mesh's channel; channels
+  // stay in mesh order.
+  std::vector<Eigen::MatrixXd> values(c.meshes.size());
+  std::vector<uint8_t> driven(c.meshes.size(), 0);
   for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
+    if (static_cast<int>(mi) == b.mesh) continue;
     const CharacterMesh& other = c.meshes[mi];
-    Eigen::MatrixXd values;
-    if (static_cast<int>(mi) == b.mesh) {
-      values = w;
-    } else {
-      values = Eigen::MatrixXd::Zero(other.targets.size(), w.cols());
-      bool shared = false;
-      for (size_t j = 0; j < other.targets.size(); ++j)
-        if (auto it = row.find(other.targets[j].name); it != row.end()) {
-          values.row(j) = w.row(it->second);
-          shared = true;
-        }
-      if (!shared) continue;
-    }
-    for (int node : other.nodes) clip.weights.push_back({node, values});
+    for (size_t j = 0; j < other.targets.size(); ++j)
+      if (auto it = row.find(other.targets[j].name); it != row.end()) {
+        if (!driven[mi]) values[mi] = Eigen::MatrixXd::Zero(other.targets.size(), w.cols());
+        values[mi].row(j) = w.row(it->second);
+        driven[mi] = 1;
+      }
+  }
+  values[b.mesh] = std::move(w);
+  driven[b.mesh] = 1;
+  for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
+    if (!driven[mi]) continue;
+    const std::vector<int>& nodes = c.meshes[mi].nodes;
+    for (size_t k = 0; k < nodes.size(); ++k)
+      clip.weights.push_back(
+          {nodes[k], k + 1 == nodes.size() ? std::move(values[mi]) : values[mi]});
   }
 }
 

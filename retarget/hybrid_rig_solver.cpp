@@ -140,7 +140,7 @@ class HybridRigSolver final : public RigSolver {
     report.jitter = wr.jitter;
     report.frames = static_cast<int>(frames);
     bone_channels(bone_, dofs, clip);
-    weight_channels(binding_, w, clip);
+    weight_channels(binding_, std::move(w), clip);
     return Status::Ok();
   }
 

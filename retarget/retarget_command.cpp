@@ -144,6 +144,7 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   clip.name = name;
   clip.rate_hz = take.rate_hz;
   clip.frames = static_cast<int>(t);
+  take = MarkerTake{};  // the targets hold what the solve needs: keep peak memory down
   report = ClipReport{};
   report.name = name;
   RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));

@@ -20,10 +20,10 @@ namespace rigcast {
 Expected<BlendshapeSolver> blendshape_binding(const RigBinding& binding,
                                               const std::vector<uint8_t>* held = nullptr);
 
-// weights: K x T for the bound mesh's targets. Adds a weights channel for every node of the
-// bound mesh and of every other mesh with targets of the same names.
-void weight_channels(const RigBinding& binding, const Eigen::MatrixXd& weights,
-                     AnimationClip& clip);
+// weights: K x T for the bound mesh's targets (moved into the clip: long clips are big). Adds a
+// weights channel for every node of the bound mesh and of every other mesh with targets of the
+// same names.
+void weight_channels(const RigBinding& binding, Eigen::MatrixXd&& weights, AnimationClip& clip);
 
 // The bone solve of the map's "solver.joints". used_all: every marker is in the data term
 // (otherwise only the markers that drive a joint: named, or mostly skinned to it).
