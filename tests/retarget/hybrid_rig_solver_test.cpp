@@ -75,9 +75,10 @@ TEST(BoneRigSolver, KnownJawAnglesAreSolvedBack) {
   EXPECT_EQ(clip.rotations[0].node, b.rig.c.find_node("jaw"));
   EXPECT_TRUE(clip.weights.empty());
   const int jaw = b.rig.c.find_node("jaw");
-  EXPECT_LT(max_angle_error_deg(clip.rotations[0], b.rig.c.nodes[jaw].rotation,
-                                gen.settings.joints[0].axis, angles.row(0)),
-            1e-6);  // the goal is 0.1 degrees
+  const double err = max_angle_error_deg(clip.rotations[0], b.rig.c.nodes[jaw].rotation,
+                                         gen.settings.joints[0].axis, angles.row(0));
+  std::cout << "bone: largest jaw angle error " << err << " degrees\n";
+  EXPECT_LT(err, 1e-6);  // the goal is 0.1 degrees
   EXPECT_LT(rep.fit_rmse_mm, 1e-8);
 }
 
@@ -110,10 +111,13 @@ TEST(HybridRigSolver, KnownWeightsAndJawAngleAreSolvedBack) {
   ASSERT_EQ(clip.rotations.size(), 1u);
   ASSERT_EQ(clip.weights.size(), 1u);
   const int jaw = b.rig.c.find_node("jaw");
-  EXPECT_LT(max_angle_error_deg(clip.rotations[0], b.rig.c.nodes[jaw].rotation,
-                                gen.settings.joints[0].axis, angles.row(0)),
-            0.1);
-  EXPECT_LT((clip.weights[0].values - w).cwiseAbs().maxCoeff(), 1e-3);
+  const double err = max_angle_error_deg(clip.rotations[0], b.rig.c.nodes[jaw].rotation,
+                                         gen.settings.joints[0].axis, angles.row(0));
+  const double werr = (clip.weights[0].values - w).cwiseAbs().maxCoeff();
+  std::cout << "hybrid: largest jaw angle error " << err << " degrees, weight error " << werr
+            << "\n";
+  EXPECT_LT(err, 0.1);
+  EXPECT_LT(werr, 1e-3);
   EXPECT_LT(rep.fit_rmse_mm, 1e-6);
 }
 
