@@ -18,6 +18,7 @@ using Action = std::function<int()>;
 void add_take_commands(CLI::App& app, Action* action);
 void add_pca_commands(CLI::App& app, Action* action);
 void add_retarget_commands(CLI::App& app, Action* action);
+void add_batch_commands(CLI::App& app, Action* action);
 
 // Prints "rigcast: <message>" on one line to stderr and returns the exit code for it.
 int report(const Status& status);

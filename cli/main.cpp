@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   add_take_commands(app, &action);
   add_pca_commands(app, &action);
   add_retarget_commands(app, &action);
+  add_batch_commands(app, &action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

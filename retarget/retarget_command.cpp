@@ -53,13 +53,20 @@ std::string stem(const std::string& path) { return std::filesystem::path(path).s
 Expected<RetargetRig> retarget_rig(const std::string& character, const std::string& neutral,
                                    const std::string& map_path, const std::string& solver_type,
                                    const StabilizeSettings* head_space) {
-  RetargetRig rig;
   auto c = load_character(character, neutral);
   if (!c.ok()) return c.status();
-  rig.character = std::make_shared<const Character>(std::move(*c));
   auto map = load_correspondence_map(map_path);
   if (!map.ok()) return map.status();
-  rig.map = std::make_shared<const CorrespondenceMap>(std::move(*map));
+  return retarget_rig(std::make_shared<const Character>(std::move(*c)), std::move(*map),
+                      solver_type, head_space);
+}
+
+Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
+                                   CorrespondenceMap map, const std::string& solver_type,
+                                   const StabilizeSettings* head_space) {
+  RetargetRig rig;
+  rig.character = std::move(character);
+  rig.map = std::make_shared<const CorrespondenceMap>(std::move(map));
   const CorrespondenceMap& m = *rig.map;
   const Character& ch = *rig.character;
   std::vector<std::string> names;

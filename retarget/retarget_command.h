@@ -51,6 +51,12 @@ struct RetargetRig {
 Expected<RetargetRig> retarget_rig(const std::string& character, const std::string& neutral,
                                    const std::string& map, const std::string& solver_type,
                                    const StabilizeSettings* head_space = nullptr);
+// The same from a loaded character and map: `rigcast batch` loads a character once and binds it
+// twice when it has both captured and PCA lines (two head spaces), and edits the map's solver
+// settings from its manifest.
+Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
+                                   CorrespondenceMap map, const std::string& solver_type,
+                                   const StabilizeSettings* head_space = nullptr);
 
 // One clip: the take's map markers, stabilised onto the neutral frame when the map says so,
 // warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps. Taken

@@ -40,5 +40,7 @@ echo "== rigcast retarget: PCA parameters (k = 33) onto the same character"
   --map "$here/characters/rocketbox_male_08.map.json" \
   --params "$out/cheeks_k33.f32" --basis "$out/basis.json" --speaker cheeks \
   --out "$out/rocketbox_male_08_from_pca.glb"
+echo "== rigcast batch: takes and PCA parameters onto every bundled character (samples/batch.json)"
+RIGCAST_DEMO_OUT="$(cd "$out" && pwd)" "$rigcast" batch "$here/batch.json"
 echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html; the .glb files play in"
 echo "   any glTF viewer or Blender)"
