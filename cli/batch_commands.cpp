@@ -31,6 +31,7 @@ void add_batch_commands(CLI::App& app, Action* action) {
         if (!s.ok()) return report(s);
       }
       a->batch.progress = stderr;
+      batch_tune_allocator();
       std::vector<std::string> log;
       Status s = run_batch(a->batch, nullptr, &log);
       for (const auto& line : log) std::printf("%s\n", line.c_str());

@@ -1,5 +1,6 @@
 #include "rigcast/retarget/batch.h"
 
+#include <malloc.h>
 #include <oneapi/tbb/task_arena.h>
 #include <oneapi/tbb/task_group.h>
 #include <unistd.h>
@@ -271,6 +272,13 @@ Expected<BatchPlan> plan_batch(const BatchManifest& m) {
   return plan;
 }
 
+void batch_tune_allocator() {
+#ifdef M_MMAP_THRESHOLD
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
+}
+
 bool batch_shard_owns(int index, int shard, int shards) {
   return shards <= 1 || index % shards == shard - 1;
 }
@@ -410,45 +418,46 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
     spaces[plan.items[i].character].insert(l.basis);
   }
   const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  // One character: loaded once, bound once per head space its lines need.
+  auto prepare = [&](size_t c) {
+    CharacterData& d = chars[c];
+    const BatchCharacter& bc = m.characters[c];
+    Status fail = Status::Ok();
+    if (!d.map.ok()) {
+      fail = d.map.status();
+    } else {
+      auto ch = load_character(bc.file, bc.neutral);
+      if (ch.ok())
+        d.character = std::make_shared<const Character>(std::move(*ch));
+      else
+        fail = ch.status();
+    }
+    for (const auto& space : spaces[c]) {
+      if (!fail.ok()) {
+        d.rigs.emplace(space, fail);
+        continue;
+      }
+      const StabilizeSettings* head = nullptr;
+      if (!space.empty()) {
+        const auto& b = bases.at(space);
+        if (!b.ok()) {
+          d.rigs.emplace(space, b.status());
+          continue;
+        }
+        head = &b->stabilization;
+      }
+      d.rigs.emplace(space, retarget_rig(d.character, *d.map, "", head));
+    }
+  };
   tbb::task_arena arena(jobs);
   arena.execute([&] {
     tbb::task_group g;
-    for (size_t c = 0; c < m.characters.size(); ++c) {
-      if (spaces[c].empty()) continue;
-      g.run([&, c] {
-        CharacterData& d = chars[c];
-        const BatchCharacter& bc = m.characters[c];
-        Status fail = Status::Ok();
-        if (!d.map.ok()) {
-          fail = d.map.status();
-        } else {
-          auto ch = load_character(bc.file, bc.neutral);
-          if (ch.ok())
-            d.character = std::make_shared<const Character>(std::move(*ch));
-          else
-            fail = ch.status();
-        }
-        for (const auto& space : spaces[c]) {
-          if (!fail.ok()) {
-            d.rigs.emplace(space, fail);
-            continue;
-          }
-          const StabilizeSettings* head = nullptr;
-          if (!space.empty()) {
-            const auto& b = bases.at(space);
-            if (!b.ok()) {
-              d.rigs.emplace(space, b.status());
-              continue;
-            }
-            head = &b->stabilization;
-          }
-          d.rigs.emplace(space, retarget_rig(d.character, *d.map, "", head));
-        }
-      });
-    }
+    for (size_t c = 0; c < m.characters.size(); ++c)
+      if (!spaces[c].empty()) g.run([&, c] { tbb::this_task_arena::isolate([&] { prepare(c); }); });
     g.wait();
   });
 
+  const double prepare_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   // Solve items in plan order; the thread finishing an output's last item writes it.
   std::vector<AnimationClip> clips(plan.items.size());
   std::vector<std::atomic<int>> remaining(plan.outputs.size());
@@ -531,7 +540,10 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
           const int i = todo[k];
           const auto ts = Clock::now();
           ClipReport rep;
-          Status s = solve(i, clips[i], rep);
+          // Isolated: a thread waiting inside an item's own parallel loops (stabilisation) must
+          // not pick up another worker loop, or it would run all remaining items nested, alone.
+          Status s;
+          tbb::this_task_arena::isolate([&] { s = solve(i, clips[i], rep); });
           BatchItemReport& r = items[i];
           r.seconds = std::chrono::duration<double>(Clock::now() - ts).count();
           if (s.ok()) {
@@ -614,9 +626,10 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
     char buf[512];
     std::snprintf(buf, sizeof buf,
                   "%zu items (shard %d/%d, %d threads): %d done, %d skipped (up to date), %d "
-                  "failed; %d outputs written in %.1f s; report %s",
+                  "failed; %d outputs written in %.1f s (%.1f s loading and binding "
+                  "characters); report %s",
                   sum.items.size(), o.shard, o.shards, jobs, sum.done, sum.skipped, sum.failed,
-                  sum.outputs_written, sum.seconds, report.c_str());
+                  sum.outputs_written, sum.seconds, prepare_seconds, report.c_str());
     log->push_back(buf);
   }
   std::string first_error;

@@ -89,6 +89,12 @@ bool batch_shard_owns(int index, int shard, int shards);
 // "I/N" with 1 <= I <= N.
 Status parse_batch_shard(const std::string& text, int& shard, int& shards);
 
+// Process-wide, for programs that run big batches (the CLI calls it): glibc then keeps freed
+// memory in the heap instead of unmapping and re-faulting it for every item. Per-item buffers are
+// a few hundred KB, just over glibc's mmap threshold; on this project's VMs page faults are slow
+// and serialise threads, and 1,000 x 4 items ran 2.6x slower and hardly faster on 2 threads.
+void batch_tune_allocator();
+
 // The whole command. Item failures are in `summary` and make the status an error; manifest
 // errors come back before any work.
 Status run_batch(const BatchOptions& options, BatchSummary* summary, std::vector<std::string>* log);

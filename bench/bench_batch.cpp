@@ -1,0 +1,219 @@
+// rigcast batch at scale: 1,000 lines of 3 s at 100 Hz onto 4 characters (a synthetic 12 x 12
+// sheet face with 4 shapes, under 4 names with different smoothing), with 1 and 2 threads.
+// `bench_batch [lines] rocketbox` uses the bundled Rocketbox character (67 targets) 4 times and
+// 3 s windows of the bundled cheeks take instead. Each run is a forked child, so its wall time and
+// peak RSS are its own. Prints seconds, the speed-up and peak memory; asserts nothing. Run:
+// build/bench/bench_batch [lines]
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+
+#include "bench_util.h"
+#include "rigcast/io/marker_take.h"
+#include "rigcast/io/take_io.h"
+#include "rigcast/retarget/batch.h"
+
+namespace fs = std::filesystem;
+using namespace rigcast;
+
+namespace {
+
+constexpr int kGrid = 12, kShapes = 4;
+
+Eigen::Matrix3Xd sheet(int shape, double amount) {
+  Eigen::Matrix3Xd v(3, kGrid * kGrid);
+  for (int i = 0; i < kGrid; ++i)
+    for (int j = 0; j < kGrid; ++j) {
+      const double x = (i - 5.5) * 1.5, y = (j - 5.5) * 1.5;
+      Eigen::Vector3d p(x, y, 5 - 0.02 * (x * x + y * y)), d;
+      switch (shape) {
+        case 0:
+          d << 0, -0.8 * std::exp(-(y + 5) * (y + 5) / 8), 0.1;
+          break;
+        case 1:
+          d << 0.3 * x / 8, 0.4 * std::exp(-x * x / 30), 0;
+          break;
+        case 2:
+          d << -0.2 * x / 8, 0, 0.6 * std::exp(-(x * x + y * y) / 10);
+          break;
+        default:
+          d << 0, 0.5 * std::max(0.0, y / 8), 0.05 * x / 8;
+          break;
+      }
+      v.col(i * kGrid + j) = p + amount * d;
+    }
+  return v;
+}
+
+void write_obj(const std::string& path, const Eigen::Matrix3Xd& v) {
+  std::ofstream f(path);
+  f.precision(17);
+  for (int c = 0; c < v.cols(); ++c)
+    f << "v " << v(0, c) << " " << v(1, c) << " " << v(2, c) << "\n";
+  for (int i = 0; i + 1 < kGrid; ++i)
+    for (int j = 0; j + 1 < kGrid; ++j) {
+      const int a = i * kGrid + j + 1, b = a + 1, c = a + kGrid, d = c + 1;
+      f << "f " << a << " " << c << " " << b << "\nf " << b << " " << c << " " << d << "\n";
+    }
+}
+
+struct Run {
+  double seconds = 0, cpu = 0, peak_mb = 0;
+  int exit = -1;
+};
+
+Run run_child(const std::string& manifest, int jobs) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    batch_tune_allocator();  // as the CLI does
+    BatchOptions o;
+    o.manifest = manifest;
+    o.jobs = jobs;
+    o.force = true;
+    BatchSummary s;
+    Status st = run_batch(o, &s, nullptr);
+    if (!st.ok()) std::fprintf(stderr, "batch: %s\n", st.message().c_str());
+    ::_exit(st.ok() && s.done > 0 ? 0 : 1);
+  }
+  int status = 0;
+  struct rusage ru {};
+  ::wait4(pid, &status, 0, &ru);
+  Run r;
+  r.seconds = bench::seconds_since(t0);
+  r.peak_mb = ru.ru_maxrss / 1024.0;
+  r.cpu = ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+          ru.ru_stime.tv_usec * 1e-6;
+  r.exit = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace
+
+// A 12 x 12 sheet face with 4 shapes as an OBJ folder, its map, and lines of smooth random weights.
+void write_synthetic(const fs::path& dir, int lines, int frames, int characters,
+                     nlohmann::json& manifest) {
+  fs::create_directories(dir / "face");
+  fs::create_directories(dir / "takes");
+  write_obj((dir / "face/neutral.obj").string(), sheet(0, 0));
+  const char* names[kShapes] = {"jawOpen", "smile", "pucker", "browUp"};
+  for (int k = 0; k < kShapes; ++k)
+    write_obj((dir / "face" / (std::string(names[k]) + ".obj")).string(), sheet(k, 1));
+
+  // Markers on every 7th vertex; the map holds their neutral positions in mm (mesh in cm).
+  std::vector<int> verts;
+  for (int v = 0; v < kGrid * kGrid; v += 7) verts.push_back(v);
+  const Eigen::Matrix3Xd n0 = sheet(0, 0);
+  nlohmann::json map = {{"format", "rigcast-map"},
+                        {"version", 1},
+                        {"mesh", 0},
+                        {"mesh_unit_mm", 10},
+                        {"solver", {{"type", "blendshape"}, {"smoothing", 0.1}}}};
+  std::vector<std::string> mnames;
+  for (size_t i = 0; i < verts.size(); ++i) {
+    mnames.push_back("M" + std::to_string(i));
+    map["markers"].push_back({{"name", mnames.back()}, {"vertex", verts[i]}});
+    const Eigen::Vector3d p = 10 * n0.col(verts[i]);
+    map["neutral"]["positions"][mnames.back()] = {p.x(), p.y(), p.z()};
+  }
+  std::ofstream(dir / "map.json") << map.dump(1);
+
+  // Lines: smooth random weights of the 4 shapes, as C3D takes.
+  std::vector<Eigen::Matrix3Xd> delta;
+  for (int k = 0; k < kShapes; ++k) delta.push_back(sheet(k, 1) - n0);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(0, 2 * M_PI);
+  for (int l = 0; l < lines; ++l) {
+    MarkerTake take = make_empty_take(mnames, frames);
+    take.rate_hz = 100;
+    double phase[kShapes];
+    for (double& p : phase) p = u(rng);
+    for (int t = 0; t < frames; ++t)
+      for (size_t i = 0; i < verts.size(); ++i) {
+        Eigen::Vector3d p = n0.col(verts[i]);
+        for (int k = 0; k < kShapes; ++k)
+          p += delta[k].col(verts[i]) * (0.5 + 0.5 * std::sin((0.02 + 0.01 * k) * t + phase[k]));
+        take.positions.block<3, 1>(3 * i, t) = 10 * p;
+      }
+    update_validity(take);
+    const std::string name = "takes/line_" + std::to_string(l) + ".c3d";
+    if (Status s = write_take(take, (dir / name).string()); !s.ok()) {
+      std::fprintf(stderr, "%s\n", s.message().c_str());
+      std::exit(1);
+    }
+    manifest["lines"].push_back({{"take", name}});
+  }
+  for (int c = 0; c < characters; ++c)
+    manifest["characters"].push_back({{"name", "face_" + std::to_string(c)},
+                                      {"file", "face"},
+                                      {"map", "map.json"},
+                                      {"solver", {{"smoothing", 0.05 * (c + 1)}}}});
+}
+
+int main(int argc, char** argv) {
+  const int lines = argc > 1 ? std::atoi(argv[1]) : 1000;
+  const bool rocketbox = argc > 2 && std::string(argv[2]) == "rocketbox";
+  const int frames = 300, characters = 4;
+  const fs::path dir =
+      fs::temp_directory_path() / ("rigcast_bench_batch_" + std::to_string(::getpid()));
+  fs::create_directories(dir / "takes");
+  nlohmann::json manifest = {{"format", "rigcast-batch"}, {"version", 1}};
+  const auto tg = std::chrono::steady_clock::now();
+  if (rocketbox) {
+    // The bundled character 4 times; lines are 3 s windows of the bundled cheeks take, at 100 Hz.
+    const std::string samples = std::string(RIGCAST_SOURCE_DIR) + "/samples";
+    auto src = read_take(samples + "/animface_cheeks.c3d");
+    if (!src.ok()) {
+      std::fprintf(stderr, "%s\n", src.status().message().c_str());
+      return 1;
+    }
+    for (int l = 0; l < lines; ++l) {
+      const int off = (l * 37) % (src->frame_count() - frames);
+      MarkerTake take = make_empty_take(src->names, frames);
+      take.rate_hz = 100;
+      take.positions = src->positions.middleCols(off, frames);
+      update_validity(take);
+      const std::string name = "takes/line_" + std::to_string(l) + ".c3d";
+      if (Status s = write_take(take, (dir / name).string()); !s.ok()) return 1;
+      manifest["lines"].push_back({{"take", name}});
+    }
+    for (int c = 0; c < characters; ++c)
+      manifest["characters"].push_back({{"name", "rocketbox_" + std::to_string(c)},
+                                        {"file", samples + "/characters/rocketbox_male_08.glb"},
+                                        {"map", samples + "/characters/rocketbox_male_08.map.json"},
+                                        {"solver", {{"smoothing", 0.05 * (c + 1)}}}});
+  } else {
+    write_synthetic(dir, lines, frames, characters, manifest);
+  }
+  manifest["output"] = {{"mode", "per_character"}, {"folder", "out"}};
+  std::ofstream(dir / "batch.json") << manifest.dump(1);
+  std::printf(
+      "bench_batch: %d lines x %d frames (100 Hz) onto %d %s characters = %d items; "
+      "inputs written in %.1f s\n",
+      lines, frames, characters, rocketbox ? "Rocketbox" : "synthetic sheet-face",
+      lines * characters, bench::seconds_since(tg));
+
+  const std::string path = (dir / "batch.json").string();
+  const Run two = run_child(path, 2);
+  const Run one = run_child(path, 1);
+  std::printf("  2 threads: %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", two.seconds,
+              two.cpu, two.peak_mb, two.exit);
+  std::printf("  1 thread : %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", one.seconds,
+              one.cpu, one.peak_mb, one.exit);
+  std::printf(
+      "  speed-up 2 vs 1 threads: %.2fx (targets: >= 1.8x; 2 threads <= 30 s; peak <= "
+      "1024 MB). Other processes on the machine take cores too: cpu/wall of the 2-thread "
+      "run was %.2f\n",
+      one.seconds / two.seconds, two.cpu / two.seconds);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  return two.exit == 0 && one.exit == 0 ? 0 : 1;
+}
