@@ -91,8 +91,8 @@ std::optional<fs::file_time_type> newest(const std::vector<std::string>& paths) 
     if (ec) return std::nullopt;
     t = std::max(t, m);
     if (fs::is_directory(p, ec))
-      for (const auto& e : fs::directory_iterator(p, ec)) {
-        const auto me = e.last_write_time(ec);
+      for (fs::directory_iterator it(p, ec), end; !ec && it != end; it.increment(ec)) {
+        const auto me = it->last_write_time(ec);
         if (!ec) t = std::max(t, me);
       }
   }
@@ -118,13 +118,41 @@ void remove_stale_temporaries(const std::vector<std::string>& files) {
   for (const auto& [dir, names] : by_dir) {
     std::error_code ec;
     std::vector<fs::path> stale;
-    for (const auto& e : fs::directory_iterator(dir.empty() ? "." : dir, ec)) {
-      const std::string n = e.path().filename().string();
+    for (fs::directory_iterator it(dir.empty() ? "." : dir, ec), end; !ec && it != end;
+         it.increment(ec)) {
+      const std::string n = it->path().filename().string();
       if (n.size() < 12 || n.compare(n.size() - 11, 5, ".tmp.") != 0) continue;
-      if (names.count(n.substr(0, n.size() - 11))) stale.push_back(e.path());
+      if (names.count(n.substr(0, n.size() - 11))) stale.push_back(it->path());
     }
     for (const auto& p : stale) fs::remove(p, ec);
   }
+}
+
+// The results a sidecar records when it matches `hash`, has `n` items and all of them were done;
+// false for anything else (missing, old, edited, a failure to retry).
+bool read_sidecar(const std::string& path, const std::string& hash, size_t n,
+                  std::vector<BatchItemReport>& out) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const json s = json::parse(ss.str(), nullptr, false);
+  try {
+    if (!s.is_object() || s.value("settings_hash", "") != hash || !s.contains("items") ||
+        !s["items"].is_array() || s["items"].size() != n)
+      return false;
+    for (const json& e : s["items"]) {
+      if (!e.is_object() || e.value("status", "") != "done") return false;
+      BatchItemReport r;
+      r.frames = e.value("frames", 0);
+      r.fit_rmse_mm = e.value("fit_rmse_mm", 0.0);
+      r.max_error_mm = e.value("max_error_mm", 0.0);
+      r.jitter = e.value("jitter", 0.0);
+      out.push_back(r);
+    }
+  } catch (const json::exception&) {
+    return false;  // a field of the wrong type: not ours, redo
+  }
+  return true;
 }
 
 std::string html_escape(const std::string& s) {
@@ -372,31 +400,24 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
       for (int i : out.items) {
         const BatchLine& l = m.lines[plan.items[i].line];
         deps.insert(deps.end(), {l.take, l.params, l.basis});
-        if (!l.params.empty() && fs::exists(l.params + ".json")) deps.push_back(l.params + ".json");
+        std::error_code ec;
+        if (!l.params.empty() && fs::exists(l.params + ".json", ec))
+          deps.push_back(l.params + ".json");
       }
       const auto in_time = newest(deps);
       std::error_code ec;
       const auto out_time = fs::last_write_time(out.path, ec);
       if (in_time && !ec && out_time >= *in_time) {
-        std::ifstream f(sidecar_of(out.path));
-        std::stringstream ss;
-        ss << f.rdbuf();
-        const json s = json::parse(ss.str(), nullptr, false);
-        if (s.is_object() && s.value("settings_hash", "") == out.settings_hash &&
-            s.contains("items") && s["items"].is_array() && s["items"].size() == out.items.size()) {
+        std::vector<BatchItemReport> previous;
+        if (read_sidecar(sidecar_of(out.path), out.settings_hash, out.items.size(), previous)) {
           skip = true;
-          for (size_t k = 0; k < out.items.size() && skip; ++k) {
-            const json& e = s["items"][k];
-            if (!e.is_object() || e.value("status", "") != "done") skip = false;
-          }
-          for (size_t k = 0; k < out.items.size() && skip; ++k) {
-            const json& e = s["items"][k];
+          for (size_t k = 0; k < out.items.size(); ++k) {
             BatchItemReport& r = items[out.items[k]];
             r.status = "skipped";
-            r.frames = e.value("frames", 0);
-            r.fit_rmse_mm = e.value("fit_rmse_mm", 0.0);
-            r.max_error_mm = e.value("max_error_mm", 0.0);
-            r.jitter = e.value("jitter", 0.0);
+            r.frames = previous[k].frames;
+            r.fit_rmse_mm = previous[k].fit_rmse_mm;
+            r.max_error_mm = previous[k].max_error_mm;
+            r.jitter = previous[k].jitter;
           }
         }
       }
