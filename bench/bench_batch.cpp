@@ -3,7 +3,7 @@
 // `bench_batch [lines] rocketbox` uses the bundled Rocketbox character (67 targets) 4 times and
 // 3 s windows of the bundled cheeks take instead. Each run is a forked child, so its wall time and
 // peak RSS are its own. Prints seconds, the speed-up and peak memory; asserts nothing. Run:
-// build/bench/bench_batch [lines]
+// build/bench/bench_batch [lines] [synthetic|rocketbox] [2only]
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -161,6 +161,7 @@ void write_synthetic(const fs::path& dir, int lines, int frames, int characters,
 int main(int argc, char** argv) {
   const int lines = argc > 1 ? std::atoi(argv[1]) : 1000;
   const bool rocketbox = argc > 2 && std::string(argv[2]) == "rocketbox";
+  const bool two_only = argc > 3 && std::string(argv[3]) == "2only";  // skip the 1-thread run
   const int frames = 300, characters = 4;
   const fs::path dir =
       fs::temp_directory_path() / ("rigcast_bench_batch_" + std::to_string(::getpid()));
@@ -203,16 +204,21 @@ int main(int argc, char** argv) {
 
   const std::string path = (dir / "batch.json").string();
   const Run two = run_child(path, 2);
-  const Run one = run_child(path, 1);
   std::printf("  2 threads: %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", two.seconds,
               two.cpu, two.peak_mb, two.exit);
-  std::printf("  1 thread : %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", one.seconds,
-              one.cpu, one.peak_mb, one.exit);
-  std::printf(
-      "  speed-up 2 vs 1 threads: %.2fx (targets: >= 1.8x; 2 threads <= 30 s; peak <= "
-      "1024 MB). Other processes on the machine take cores too: cpu/wall of the 2-thread "
-      "run was %.2f\n",
-      one.seconds / two.seconds, two.cpu / two.seconds);
+  std::fflush(stdout);
+  Run one;
+  one.exit = 0;
+  if (!two_only) {
+    one = run_child(path, 1);
+    std::printf("  1 thread : %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", one.seconds,
+                one.cpu, one.peak_mb, one.exit);
+    std::printf(
+        "  speed-up 2 vs 1 threads: %.2fx (targets: >= 1.8x; 2 threads <= 30 s; peak <= "
+        "1024 MB). Other processes on the machine take cores too: cpu/wall of the "
+        "2-thread run was %.2f\n",
+        one.seconds / two.seconds, two.cpu / two.seconds);
+  }
   std::error_code ec;
   fs::remove_all(dir, ec);
   return two.exit == 0 && one.exit == 0 ? 0 : 1;
