@@ -3,6 +3,7 @@
 #include <malloc.h>
 #include <oneapi/tbb/task_arena.h>
 #include <oneapi/tbb/task_group.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -345,9 +346,23 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
   std::vector<int> owned;
   for (int i = 0; i < static_cast<int>(plan.outputs.size()); ++i)
     if (batch_shard_owns(i, o.shard, o.shards)) owned.push_back(i);
-  for (int i : owned)
-    for (const auto& in : inputs)
-      if (!in.empty()) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, plan.outputs[i].path));
+  // As check_not_same_file, with each input stat'ed once (thousands of lines x outputs).
+  std::set<std::string> input_paths;
+  std::set<std::pair<dev_t, ino_t>> input_files;
+  for (const auto& in : inputs) {
+    struct stat st {};
+    if (in.empty()) continue;
+    input_paths.insert(fs::path(in).lexically_normal().string());
+    if (::stat(in.c_str(), &st) == 0) input_files.emplace(st.st_dev, st.st_ino);
+  }
+  auto overwrites_input = [&](const std::string& out) -> Status {
+    struct stat st {};
+    if (input_paths.count(fs::path(out).lexically_normal().string()) ||
+        (::stat(out.c_str(), &st) == 0 && input_files.count({st.st_dev, st.st_ino})))
+      return InvalidInput(out + ": output would overwrite an input of the batch");
+    return Status::Ok();
+  };
+  for (int i : owned) RIGCAST_RETURN_IF_ERROR(overwrites_input(plan.outputs[i].path));
 
   std::string report = o.report;
   if (report.empty())
@@ -355,8 +370,7 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
                                                        std::to_string(o.shards) + ".json"
                                                  : std::string("report.json")))
                  .string();
-  for (const auto& in : inputs)
-    if (!in.empty()) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, report));
+  RIGCAST_RETURN_IF_ERROR(overwrites_input(report));
 
   // Output folders, and what a killed run left there.
   std::vector<std::string> owned_files;

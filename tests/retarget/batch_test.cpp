@@ -201,6 +201,25 @@ TEST_P(Batch, OneBrokenLineAmongTwentyFailsAloneAndIsReported) {
   }
 }
 
+TEST_P(Batch, NeverOverwritesAnInput) {
+  const std::string a = setup("a", 2, 1);
+  json j = test::batch_manifest_json(2, 1, GetParam());
+  j["characters"][0]["file"] = "out/face_A.glb";  // where per_character output would go
+  j["output"]["name"] =
+      GetParam() == "per_line" ? "../takes/{line}.c3d.{character}.glb" : "{character}.glb";
+  test::write_json(j, a + "/batch.json");
+  Status s = run(a, 1);
+  if (GetParam() == "per_line") {
+    EXPECT_FALSE(s.ok());  // ".." is refused by the manifest
+    EXPECT_NE(s.message().find("output.name: expected a relative name inside"), std::string::npos)
+        << s.message();
+  } else {
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("face_A.glb: output would overwrite an input"), std::string::npos)
+        << s.message();
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, Batch, ::testing::Values("per_character", "per_line"));
 
 }  // namespace
