@@ -17,7 +17,7 @@ void add_batch_commands(CLI::App& app, Action* action) {
       "batch", "Retarget a manifest's lines onto its characters: parallel, resumable, shardable");
   cmd->add_option("manifest", a->batch.manifest, "Batch manifest (JSON; see the README)")
       ->required();
-  cmd->add_option("--jobs", a->batch.jobs, "Threads (default: all cores)")
+  cmd->add_option("--jobs", a->batch.jobs, "Threads (default: every core this process may use)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--shard", a->shard,
                   "I/N: do only shard I of N (1-based; e.g. ${SLURM_ARRAY_TASK_ID}/8)");

@@ -1,6 +1,7 @@
 #include "rigcast/retarget/batch.h"
 
 #include <malloc.h>
+#include <oneapi/tbb/info.h>
 #include <oneapi/tbb/task_arena.h>
 #include <oneapi/tbb/task_group.h>
 #include <sys/stat.h>
@@ -452,7 +453,8 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
     if (!l.basis.empty() && !bases.count(l.basis)) bases.emplace(l.basis, load_basis(l.basis));
     spaces[plan.items[i].character].insert(l.basis);
   }
-  const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  // Default: the CPUs this process may use (a Slurm or container CPU set), not the machine's.
+  const int jobs = o.jobs > 0 ? o.jobs : std::max(1, tbb::info::default_concurrency());
   // One character: loaded once, bound once per head space its lines need.
   auto prepare = [&](size_t c) {
     CharacterData& d = chars[c];
@@ -660,11 +662,12 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
   if (log) {
     char buf[512];
     std::snprintf(buf, sizeof buf,
-                  "%zu items (shard %d/%d, %d threads): %d done, %d skipped (up to date), %d "
+                  "%zu items (shard %d/%d, %d thread%s): %d done, %d skipped (up to date), %d "
                   "failed; %d outputs written in %.1f s (%.1f s loading and binding "
                   "characters); report %s",
-                  sum.items.size(), o.shard, o.shards, jobs, sum.done, sum.skipped, sum.failed,
-                  sum.outputs_written, sum.seconds, prepare_seconds, report.c_str());
+                  sum.items.size(), o.shard, o.shards, jobs, jobs == 1 ? "" : "s", sum.done,
+                  sum.skipped, sum.failed, sum.outputs_written, sum.seconds, prepare_seconds,
+                  report.c_str());
     log->push_back(buf);
   }
   std::string first_error;
