@@ -3,7 +3,7 @@
 // `bench_batch [lines] rocketbox` uses the bundled Rocketbox character (67 targets) 4 times and
 // 3 s windows of the bundled cheeks take instead. Each run is a forked child, so its wall time and
 // peak RSS are its own. Prints seconds, the speed-up and peak memory; asserts nothing. Run:
-// build/bench/bench_batch [lines] [synthetic|rocketbox] [2only]
+// build/bench/bench_batch [lines] [synthetic|rocketbox] [2only|both] [rounds]
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -162,6 +162,7 @@ int main(int argc, char** argv) {
   const int lines = argc > 1 ? std::atoi(argv[1]) : 1000;
   const bool rocketbox = argc > 2 && std::string(argv[2]) == "rocketbox";
   const bool two_only = argc > 3 && std::string(argv[3]) == "2only";  // skip the 1-thread run
+  const int rounds = argc > 4 ? std::max(1, std::atoi(argv[4])) : 3;
   const int frames = 300, characters = 4;
   const fs::path dir =
       fs::temp_directory_path() / ("rigcast_bench_batch_" + std::to_string(::getpid()));
@@ -202,24 +203,32 @@ int main(int argc, char** argv) {
       lines, frames, characters, rocketbox ? "Rocketbox" : "synthetic sheet-face",
       lines * characters, bench::seconds_since(tg));
 
+  // Rounds of (2 threads, 1 thread), interleaved; the fastest of each counts, since other
+  // processes on a shared machine only ever slow a run down.
   const std::string path = (dir / "batch.json").string();
-  const Run two = run_child(path, 2);
-  std::printf("  2 threads: %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", two.seconds,
-              two.cpu, two.peak_mb, two.exit);
-  std::fflush(stdout);
-  Run one;
-  one.exit = 0;
-  if (!two_only) {
-    one = run_child(path, 1);
-    std::printf("  1 thread : %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n", one.seconds,
-                one.cpu, one.peak_mb, one.exit);
-    std::printf(
-        "  speed-up 2 vs 1 threads: %.2fx (targets: >= 1.8x; 2 threads <= 30 s; peak <= "
-        "1024 MB). Other processes on the machine take cores too: cpu/wall of the "
-        "2-thread run was %.2f\n",
-        one.seconds / two.seconds, two.cpu / two.seconds);
+  Run two, one;
+  two.seconds = one.seconds = 1e300;
+  bool failed = false;
+  for (int r = 0; r < rounds; ++r) {
+    for (int jobs : {2, 1}) {
+      if (jobs == 1 && two_only) continue;
+      const Run run = run_child(path, jobs);
+      failed |= run.exit != 0;
+      std::printf("  round %d, %d thread%s: %7.2f s  cpu %6.2f s  peak RSS %6.1f MB  (exit %d)\n",
+                  r + 1, jobs, jobs == 1 ? " " : "s", run.seconds, run.cpu, run.peak_mb, run.exit);
+      std::fflush(stdout);
+      Run& best = jobs == 2 ? two : one;
+      if (run.seconds < best.seconds) best = run;
+    }
   }
+  std::printf(
+      "  best 2 threads: %.2f s (cpu/wall %.2f), peak RSS %.1f MB (target <= 30 s, <= 1024 "
+      "MB)\n",
+      two.seconds, two.cpu / two.seconds, two.peak_mb);
+  if (!two_only)
+    std::printf("  best 1 thread : %.2f s; speed-up 2 vs 1 threads: %.2fx (target >= 1.8x)\n",
+                one.seconds, one.seconds / two.seconds);
   std::error_code ec;
   fs::remove_all(dir, ec);
-  return two.exit == 0 && one.exit == 0 ? 0 : 1;
+  return failed ? 1 : 0;
 }
