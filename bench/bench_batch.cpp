@@ -229,6 +229,9 @@ int main(int argc, char** argv) {
     std::printf("  best 1 thread : %.2f s; speed-up 2 vs 1 threads: %.2fx (target >= 1.8x)\n",
                 one.seconds, one.seconds / two.seconds);
   std::error_code ec;
-  fs::remove_all(dir, ec);
+  if (std::getenv("RIGCAST_BENCH_KEEP"))  // to rerun the batch by hand
+    std::printf("  inputs kept in %s\n", dir.c_str());
+  else
+    fs::remove_all(dir, ec);
   return failed ? 1 : 0;
 }
