@@ -57,6 +57,8 @@ echo "== rigcast retarget: the same takes with the jaw bone driven (hybrid: Bip0
   --map "$here/characters/rocketbox_male_08.map.json" --solver hybrid \
   --markers "$here/animface_cheeks.c3d" --markers "$here/animface_eyebrows.c3d" \
   --out "$out/rocketbox_male_08_hybrid.glb" --report "$out/retarget_hybrid_report.json"
+echo "== rigcast batch: takes and PCA parameters onto every bundled character (samples/batch.json)"
+RIGCAST_DEMO_OUT="$(cd "$out" && pwd)" "$rigcast" batch "$here/batch.json"
 echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html and"
 echo "   $out/perception_analysis/report.html; the .glb files play in"
 echo "   any glTF viewer or Blender)"
