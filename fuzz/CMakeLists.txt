@@ -6,7 +6,7 @@ foreach(src ${fuzzers})
   add_executable(${name} ${src})
   # Parsers live in io, except the votes CSV, basis JSON and parameter files (pca) and maps
   # (retarget); linking only what is needed keeps the sanitizer build short.
-  if(name STREQUAL "fuzz_map")
+  if(name MATCHES "^fuzz_(map|manifest)$")
     target_link_libraries(${name} PRIVATE rigcast::retarget)
   elseif(name MATCHES "^fuzz_(votes|basis|params)$")
     target_link_libraries(${name} PRIVATE rigcast::pca)

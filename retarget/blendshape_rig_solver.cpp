@@ -32,11 +32,7 @@ class BlendshapeRigSolver final : public RigSolver {
     RIGCAST_RETURN_IF_ERROR(blendshape_solve(solver_, targets, w, &r));
     report.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double mm = binding_.map->mesh_unit_mm;
-    report.fit_rmse_mm = r.fit_rmse_mm * mm;
-    report.max_error_mm = r.max_error_mm * mm;
-    report.jitter = r.jitter;
-    report.frames = static_cast<int>(w.cols());
+    set_fit(report, binding_.map->mesh_unit_mm, r.fit_rmse_mm, r.max_error_mm, r.jitter, w.cols());
     weight_channels(binding_, std::move(w), clip);
     return Status::Ok();
   }

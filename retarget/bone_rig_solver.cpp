@@ -66,11 +66,8 @@ class BoneRigSolver final : public RigSolver {
     RIGCAST_RETURN_IF_ERROR(bone_solve(solver_, targets, nullptr, dofs, false, &r));
     report.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double mm = binding_.map->mesh_unit_mm;
-    report.fit_rmse_mm = r.fit_rmse_mm * mm;
-    report.max_error_mm = r.max_error_mm * mm;
-    report.jitter = r.jitter;
-    report.frames = static_cast<int>(dofs.cols());
+    set_fit(report, binding_.map->mesh_unit_mm, r.fit_rmse_mm, r.max_error_mm, r.jitter,
+            dofs.cols());
     bone_channels(solver_, dofs, clip);
     return Status::Ok();
   }

@@ -134,11 +134,8 @@ class HybridRigSolver final : public RigSolver {
         sum += d * d, mx = std::max(mx, d), ++count;
       }
     }
-    const double mm = binding_.map->mesh_unit_mm;
-    report.fit_rmse_mm = count ? std::sqrt(sum / count) * mm : 0;
-    report.max_error_mm = mx * mm;
-    report.jitter = wr.jitter;
-    report.frames = static_cast<int>(frames);
+    set_fit(report, binding_.map->mesh_unit_mm, count ? std::sqrt(sum / count) : 0, mx, wr.jitter,
+            frames);
     bone_channels(bone_, dofs, clip);
     weight_channels(binding_, std::move(w), clip);
     return Status::Ok();

@@ -25,6 +25,15 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& binding,
 // same names.
 void weight_channels(const RigBinding& binding, Eigen::MatrixXd&& weights, AnimationClip& clip);
 
+// Fills report's fit numbers from mesh-unit values (mm = the map's mesh_unit_mm).
+inline void set_fit(ClipReport& report, double mm, double rmse, double max_error, double jitter,
+                    Eigen::Index frames) {
+  report.fit_rmse_mm = rmse * mm;
+  report.max_error_mm = max_error * mm;
+  report.jitter = jitter;
+  report.frames = static_cast<int>(frames);
+}
+
 // The bone solve of the map's "solver.joints". used_all: every marker is in the data term
 // (otherwise only the markers that drive a joint: named, or mostly skinned to it).
 Expected<BoneSolver> bone_binding(const RigBinding& binding, bool used_all);
