@@ -68,7 +68,8 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
   Reader r(file);
   CorrespondenceMap m;
   m.file = file;
-  if (j.value("format", std::string()) != "rigcast-map")
+  // value() with a typed default throws on a wrong type; check the type first.
+  if (!j.contains("format") || !j["format"].is_string() || j["format"] != "rigcast-map")
     return r.error("format", "\"rigcast-map\"", j.value("format", nlohmann::json()));
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
     return r.error("version", "1", j.value("version", nlohmann::json()));
@@ -345,7 +346,8 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
     for (const JointCorrespondence& jc : m.joints) {
       nlohmann::json e = nlohmann::json::object();
       for (const auto& o : old)  // keep fields rigcast does not know
-        if (o.is_object() && o.value("name", std::string()) == jc.name) e = o;
+        if (o.is_object() && o.contains("name") && o["name"].is_string() && o["name"] == jc.name)
+          e = o;
       e["name"] = jc.name;
       if (jc.hinge)
         e["hinge"] = {{"axis", {jc.axis.x(), jc.axis.y(), jc.axis.z()}},

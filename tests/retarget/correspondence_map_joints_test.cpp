@@ -2,6 +2,9 @@
 // the field, and written back with the fields rigcast does not know kept.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include "rigcast/retarget/correspondence_map.h"
 
 namespace rigcast {
@@ -58,6 +61,29 @@ TEST(CorrespondenceMapJoints, ErrorsNameTheField) {
     EXPECT_NE(m.status().message().find(std::string("m.json: ") + expect), std::string::npos)
         << m.status().message();
   }
+}
+
+// Found by the 10-minute fuzz run of fuzz_map: "format" holding an array made the parser throw
+// (nlohmann's value() with a typed default) instead of returning an error.
+TEST(CorrespondenceMapRegression, FormatThatIsNotAStringIsAnError) {
+  const std::string path =
+      std::string(RIGCAST_SOURCE_DIR) + "/tests/io/regressions/fuzz_map_format_not_a_string.json";
+  std::ifstream f(path, std::ios::binary);
+  ASSERT_TRUE(f) << path;
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto m = parse_correspondence_map(text, "crash.json");
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("crash.json: format: expected \"rigcast-map\""),
+            std::string::npos)
+      << m.status().message();
+  // A saved document whose old joints have a non-string name must not throw either.
+  auto good = parse_correspondence_map(
+      R"({"format": "rigcast-map", "version": 1, "markers": [{"name": "a", "vertex": 0}],
+          "neutral": {"positions": {"a": [0, 0, 0]}}, "solver": {"joints": [{"name": "jaw"}]}})",
+      "ok.json");
+  ASSERT_TRUE(good.ok());
+  good->document["solver"]["joints"].push_back({{"name", 5}});
+  EXPECT_EQ(correspondence_map_json(*good)["solver"]["joints"][0]["name"], "jaw");
 }
 
 }  // namespace
