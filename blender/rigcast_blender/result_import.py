@@ -107,28 +107,75 @@ def arrange_nla(ids, clips, start_frame=1):
     return layout
 
 
-def import_result(context, path):
-    """Imports a rigcast glTF; returns (layout, new objects). Scene fps = the clips' rate."""
-    clips = clip_table(gltf_json(path))
-    scene = context.scene
-    rates = {c[2] for c in clips if c[2] > 0}
-    # The importer keys at time * scene fps: set the rate first so samples land on frames.
-    if rates:
-        take_import.set_scene_rate(scene, min(rates))
-    import numpy
+# The datablock kinds a glTF import can add; on failure the new ones are removed again.
+_KINDS = ("objects", "actions", "meshes", "armatures", "materials", "images", "textures",
+          "cameras", "lights", "collections", "shape_keys")
 
-    if not hasattr(numpy, "bool"):
-        numpy.bool = bool  # Blender 3.4's glTF importer still uses the alias NumPy removed
-    before = set(bpy.data.objects)
-    result = bpy.ops.import_scene.gltf(filepath=path)
-    if "FINISHED" not in result:
-        raise RuntimeError("glTF import of %s failed" % path)
-    new = [o for o in bpy.data.objects if o not in before]
-    layout = arrange_nla(_animated_ids(new), clips)
-    if layout:
-        scene.frame_start = layout[0][1]
-        scene.frame_end = layout[-1][2]
-    return layout, new, sorted(rates)
+
+def _snapshot(scene):
+    state = {"fps": scene.render.fps, "fps_base": scene.render.fps_base,
+             "frame_start": scene.frame_start, "frame_end": scene.frame_end}
+    for kind in _KINDS:
+        coll = getattr(bpy.data, kind, None)
+        if coll is not None:
+            state[kind] = set(coll)
+    return state
+
+
+def _restore(scene, state):
+    """Removes the datablocks added since `state` and puts the scene rate and range back."""
+    for kind in _KINDS:  # objects first: they use the meshes, armatures, ...
+        coll = getattr(bpy.data, kind, None)
+        if coll is None or kind not in state or not hasattr(coll, "remove"):
+            continue
+        for idb in [d for d in coll if d not in state[kind]]:
+            try:
+                coll.remove(idb)
+            except (RuntimeError, ReferenceError, TypeError):
+                pass
+    scene.render.fps = state["fps"]
+    scene.render.fps_base = state["fps_base"]
+    scene.frame_start = state["frame_start"]
+    scene.frame_end = state["frame_end"]
+
+
+def import_result(context, path):
+    """Imports a rigcast glTF; returns (layout, new objects). Scene fps = the clips' rate.
+    Any failure leaves the scene as it was (new datablocks removed, rate and range restored)
+    and raises ImportFailed."""
+    scene = context.scene
+    state = _snapshot(scene)
+    try:
+        clips = clip_table(gltf_json(path))
+        rates = {c[2] for c in clips if c[2] > 0}
+        # The importer keys at time * scene fps: set the rate first so samples land on frames.
+        if rates:
+            take_import.set_scene_rate(scene, min(rates))
+        import numpy
+
+        if not hasattr(numpy, "bool"):
+            numpy.bool = bool  # Blender 3.4's glTF importer still uses the alias NumPy removed
+        result = bpy.ops.import_scene.gltf(filepath=path)
+        if "FINISHED" not in result:
+            raise RuntimeError("glTF import of %s failed" % path)
+        new = [o for o in bpy.data.objects if o not in state["objects"]]
+        layout = arrange_nla(_animated_ids(new), clips)
+        if layout:
+            scene.frame_start = layout[0][1]
+            scene.frame_end = layout[-1][2]
+        return layout, new, sorted(rates)
+    except Exception as e:
+        _restore(scene, state)
+        if isinstance(e, ImportFailed):
+            raise
+        if isinstance(e, (OSError, ValueError, RuntimeError)) and str(e):
+            raise ImportFailed(str(e)) from e
+        # KeyError, IndexError, TypeError, ... from a malformed glTF
+        raise ImportFailed("malformed glTF %s (%s: %s)" % (path, type(e).__name__, e)) from e
+
+
+class ImportFailed(RuntimeError):
+    """A rigcast result could not be imported; the scene is unchanged."""
 
 
 class IMPORT_SCENE_OT_rigcast_result(bpy.types.Operator, ImportHelper):
@@ -144,7 +191,7 @@ class IMPORT_SCENE_OT_rigcast_result(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         try:
             layout, _, rates = import_result(context, self.filepath)
-        except (OSError, ValueError, RuntimeError) as e:
+        except ImportFailed as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         if len(rates) > 1:

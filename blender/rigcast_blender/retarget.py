@@ -90,18 +90,16 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
         return args, tmp, out
 
     def _finish(self, context, tmp, out, stdout, stderr):
-        """Imports the result after rigcast succeeded."""
+        """Imports the result after rigcast succeeded. The temp folder (map, report and, with
+        the default output, the result itself once imported) is always removed; a chosen
+        output file stays for the user."""
         try:
             layout, _, _ = result_import.import_result(context, out)
-        except (OSError, ValueError, RuntimeError) as e:
-            shutil.rmtree(tmp, ignore_errors=True)
+        except result_import.ImportFailed as e:  # the scene is as it was
             self.report({"ERROR"}, "%s: %s" % (out, e))
             return {"CANCELLED"}
-        for name in ("map.json", "report.json"):  # the result itself stays for the user
-            if os.path.exists(os.path.join(tmp, name)):
-                os.remove(os.path.join(tmp, name))
-        if not os.listdir(tmp):
-            os.rmdir(tmp)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
         for line in runner.warnings(stderr):
             self.report({"WARNING"}, line)
         for line in stdout.splitlines():  # per clip: frames, fit error, jitter
@@ -135,12 +133,16 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
     def invoke(self, context, event):
         # From the UI: rigcast runs in the background while Blender stays responsive; the status
         # bar shows the time it has been running.
+        self._job = self._timer = None
         try:
             args, self._tmp, self._out = self._prepare(context)
-            self._job = runner.Job(args)
-        except (_Cancel, runner.RigcastError) as e:
+        except _Cancel as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        try:
+            self._job = runner.Job(args)
+        except runner.RigcastError as e:  # rigcast not found: the map's temp folder goes too
+            return self._fail(self._tmp, str(e))
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.2, window=context.window)
         wm.progress_begin(0, 100)
@@ -167,11 +169,25 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
             return self._fail(self._tmp, str(e))
         return self._finish(context, self._tmp, self._out, stdout, stderr)
 
+    def cancel(self, context):
+        # Blender ends the modal operator itself (file load, window closed): stop rigcast and
+        # clean up as Esc does.
+        if self._job is not None and self._job.running():
+            self._job.kill()
+        self._end_modal(context)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
     def _end_modal(self, context):
         wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
+        if self._timer is not None:
+            try:
+                wm.event_timer_remove(self._timer)
+            except (ReferenceError, RuntimeError, ValueError):
+                pass
+            self._timer = None
+            wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
 
 
 class _Cancel(Exception):

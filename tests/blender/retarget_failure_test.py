@@ -1,11 +1,15 @@
 # A failing retarget (the map names a marker the take lacks): the operator reports rigcast's own
 # message as an error and the scene is left as it was (same objects, actions, meshes, rate and
 # frame range), both with a map file and with the editor's current map.
-# Also the background job behind the Retarget button.
+# Also the background job behind the Retarget button. An import that fails after rigcast
+# succeeded (broken clip table, a failure after Blender's importer ran) leaves the scene as it
+# was too, and no run leaves a rigcast_retarget_* temp folder behind (success with the default
+# output, rigcast failures, import failures, rigcast not found).
 import copy
 import json
 import os
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import addon_test_util as u  # noqa: E402
@@ -20,6 +24,13 @@ with open(u.sample(a, "characters", "rocketbox_male_08.map.json")) as f:
     sample = json.load(f)
 
 with u.TempDir() as tmp:
+    # The add-on's temp folders go here, so leftovers can be counted.
+    tempfile.tempdir = os.path.join(tmp, "addon_tmp")
+    os.makedirs(tempfile.tempdir)
+
+    def leftovers():
+        return sorted(os.listdir(tempfile.tempdir))
+
     bad = copy.deepcopy(sample)
     bad["markers"].append({"name": "NoSuchMarker", "vertex": 0})
     bad["neutral"]["take"] = take
@@ -50,6 +61,7 @@ with u.TempDir() as tmp:
                 "%s: rigcast said %r, Blender shows %r" % (label, expected, shown))
         after = u.scene_counts()
         u.check(after == before, "%s: scene changed:\n%s\n%s" % (label, before, after))
+        u.check(not leftovers(), "%s: temp folders left: %s" % (label, leftovers()))
 
     expect_failure("map file", message, map=bad_map)
     # The editor's map is saved to a temp file for rigcast, so the message names that file;
@@ -57,6 +69,81 @@ with u.TempDir() as tmp:
     bpy.ops.rigcast.map_load(filepath=bad_map)
     before = u.scene_counts()
     expect_failure("editor map", message.split(bad_map, 1)[1])
+
+    # rigcast succeeds, the import fails: nothing of the import stays, rate and range restored.
+    from rigcast_blender import result_import
+
+    good = copy.deepcopy(sample)
+    good["neutral"]["take"] = take
+    good_map = os.path.join(tmp, "good.json")
+    with open(good_map, "w") as f:
+        json.dump(good, f)
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    scene.frame_start, scene.frame_end = 3, 77
+
+    def full_state():
+        return (u.scene_counts(), scene.render.fps_base,
+                {k: sorted(x.name for x in getattr(bpy.data, k))
+                 for k in ("objects", "actions", "meshes", "armatures", "materials", "images",
+                           "shape_keys")})
+
+    before = u.scene_counts()
+    full = full_state()
+    real_gltf_json, real_arrange = result_import.gltf_json, result_import.arrange_nla
+
+    def broken_clip_table(path):  # a sampler input past the accessors: IndexError
+        doc = real_gltf_json(path)
+        doc["animations"][0]["samplers"][0]["input"] = len(doc["accessors"]) + 5
+        return doc
+
+    def missing_count(path):  # KeyError
+        doc = real_gltf_json(path)
+        del doc["accessors"][doc["animations"][0]["samplers"][0]["input"]]["count"]
+        return doc
+
+    def after_import(ids, clips, start_frame=1):  # fails once Blender's importer has run
+        raise TypeError("simulated failure after the glTF import")
+
+    for label, name, patch, expected in (
+            ("broken clip table", "gltf_json", broken_clip_table, "IndexError"),
+            ("missing count", "gltf_json", missing_count, "KeyError"),
+            ("after import", "arrange_nla", after_import, "simulated failure")):
+        setattr(result_import, name, patch)
+        try:
+            expect_failure(label, expected, map=good_map)
+        finally:
+            result_import.gltf_json, result_import.arrange_nla = real_gltf_json, real_arrange
+        u.check(full_state() == full, "%s: scene changed:\n%s\n%s" % (label, full, full_state()))
+    # A chosen output file is the user's: it stays after a failed import.
+    kept_out = os.path.join(tmp, "kept.glb")
+    result_import.arrange_nla = after_import
+    try:
+        expect_failure("chosen output", "simulated failure", map=good_map, out=kept_out)
+    finally:
+        result_import.arrange_nla = real_arrange
+    u.check(os.path.exists(kept_out), "the chosen output was removed")
+
+    # Success with the default output: imported, then its temp folder is removed.
+    r = bpy.ops.rigcast.retarget(takes=[{"name": take}], character=character, map=good_map)
+    u.check("FINISHED" in r, "retarget: %s" % r)
+    u.check(len(bpy.data.actions) > len(before["actions"]), "nothing imported")
+    u.check(not leftovers(), "success left temp folders: %s" % leftovers())
+    print("retarget_failure_test: import failures leave the scene and no temp folder; success "
+          "with the default output leaves no temp folder")
+
+    # rigcast not found: the editor map's temp folder is removed (script and button paths).
+    prefs = bpy.context.preferences.addons["rigcast_blender"].preferences
+    prefs.rigcast_path = os.path.join(tmp, "no_such_rigcast")
+    before = u.scene_counts()
+    expect_failure("rigcast missing", "no_such_rigcast")
+    try:
+        bpy.ops.rigcast.retarget("INVOKE_DEFAULT", takes=[{"name": take}], character=character)
+        raise AssertionError("invoke without rigcast did not fail")
+    except RuntimeError as e:
+        print("retarget_failure_test: button without rigcast: %s" % str(e).strip())
+    u.check(not leftovers(), "invoke without rigcast left temp folders: %s" % leftovers())
+    prefs.rigcast_path = a.rigcast
 
     # The background job the Retarget button polls (the modal path needs a window, which
     # headless Blender has not): the same message, and output as run() gives it.
