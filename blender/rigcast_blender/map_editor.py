@@ -103,50 +103,120 @@ def find_marker(s, name):
     return None
 
 
+def _marker_fields(entry):
+    return {"vertex": int(entry["vertex"]) if "vertex" in entry else -1,
+            "triangle": int(entry["triangle"]) if "triangle" in entry else -1,
+            "barycentric": json.dumps(entry["barycentric"]) if "barycentric" in entry else "",
+            "extra": json.dumps(entry)}
+
+
 def _set_marker(m, entry):
-    m.vertex = int(entry["vertex"]) if "vertex" in entry else -1
-    m.triangle = int(entry["triangle"]) if "triangle" in entry else -1
-    m.barycentric = json.dumps(entry["barycentric"]) if "barycentric" in entry else ""
-    m.extra = json.dumps(entry)
+    for k, v in _marker_fields(entry).items():
+        setattr(m, k, v)
+
+
+class MapError(ValueError):
+    """A map file the editor cannot load; the editor is left as it was."""
+
+
+def _parse_map(path, doc):
+    """Every editor-held setting from the map `doc` (defaults for the fields it lacks), or
+    MapError naming the file and the field. Nothing is assigned here."""
+    def fail(field, what):
+        raise MapError("%s: field %s: %s" % (path, field, what))
+
+    def obj(key):
+        v = doc.get(key, {})
+        if not isinstance(v, dict):
+            fail('"%s"' % key, "expected a JSON object, got %s" % json.dumps(v)[:40])
+        return v
+
+    def num(d, key, field, default, cast=float):
+        v = d.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            fail(field, "expected a number, got %s" % json.dumps(v)[:40])
+        return cast(v)
+
+    if not isinstance(doc, dict):
+        raise MapError("%s: expected a JSON object" % path)
+    v = {"mesh_name": str(doc.get("mesh", "")),
+         "mesh_unit_mm": num(doc, "mesh_unit_mm", '"mesh_unit_mm"', 1.0)}
+    if not v["mesh_unit_mm"] > 0:
+        fail('"mesh_unit_mm"', "must be positive")
+    neutral = obj("neutral")
+    if "take" in neutral:
+        if not isinstance(neutral["take"], str):
+            fail('"neutral.take"', "expected a path string")
+        v["neutral_take"] = os.path.normpath(
+            os.path.join(os.path.dirname(os.path.abspath(path)), neutral["take"]))
+        v["neutral_frame"] = num(neutral, "frame", '"neutral.frame"', 0, int)
+        if v["neutral_frame"] < 0:
+            fail('"neutral.frame"', "must be >= 0")
+    else:
+        v["neutral_take"], v["neutral_frame"] = "", 0
+    stab = doc.get("stabilize", [])
+    if not isinstance(stab, list) or not all(isinstance(x, str) for x in stab):
+        fail('"stabilize"', "expected a list of marker names")
+    v["stabilize"] = ",".join(stab)
+    rbf, solver = obj("rbf"), obj("solver")
+    # Fields the file lacks get the defaults, never the previous map's values.
+    kernel = rbf.get("kernel")
+    v["rbf_kernel"] = kernel if kernel in {k[0] for k in KERNELS} else "linear"
+    stype = solver.get("type")
+    v["solver_type"] = stype if stype in {k[0] for k in SOLVERS} else "blendshape"
+    for key in ("l2", "l1", "smoothing"):
+        v[key] = num(solver, key, '"solver.%s"' % key, 0)
+        if v[key] < 0:
+            fail('"solver.%s"' % key, "must be >= 0")
+    markers = doc.get("markers", [])
+    if not isinstance(markers, list):
+        fail('"markers"', "expected a list")
+    v["markers"] = []
+    for i, entry in enumerate(markers):
+        field = '"markers[%d]"' % i
+        if not isinstance(entry, dict):
+            fail(field, "expected a JSON object, got %s" % json.dumps(entry)[:40])
+        if not isinstance(entry.get("name", ""), str):
+            fail(field + ".name", "expected a string")
+        try:
+            fields = _marker_fields(entry)
+        except (TypeError, ValueError) as e:
+            fail(field, str(e))
+        if fields["vertex"] < -1 or fields["triangle"] < -1:
+            fail(field, "negative index")
+        v["markers"].append((entry.get("name", ""), fields))
+    return v
 
 
 def load_map(s, path, context=None):
+    """Loads a map into the editor. The file is parsed and checked first; on any error
+    (OSError, MapError) the editor is unchanged."""
     with open(path, encoding="utf-8") as f:
-        doc = json.load(f)
-    if not isinstance(doc, dict):
-        raise ValueError("%s: expected a JSON object" % path)
-    s.document = json.dumps(doc)
-    s.map_path = path
-    s.mesh_name = str(doc.get("mesh", ""))
+        try:
+            doc = json.load(f)
+        except ValueError as e:
+            raise MapError("%s: not valid JSON: %s" % (path, e))
+    v = _parse_map(path, doc)
+    mesh_object = None
     if context is not None:
         for obj in context.scene.objects:
-            if obj.type == "MESH" and _mesh_base_name(obj) == s.mesh_name:
-                s.mesh_object = obj
+            if obj.type == "MESH" and _mesh_base_name(obj) == v["mesh_name"]:
+                mesh_object = obj
                 break
-    s.mesh_unit_mm = float(doc.get("mesh_unit_mm", 1.0))
-    neutral = doc.get("neutral", {})
-    if isinstance(neutral, dict) and "take" in neutral:
-        s.neutral_take = os.path.normpath(
-            os.path.join(os.path.dirname(os.path.abspath(path)), neutral["take"]))
-        s.neutral_frame = int(neutral.get("frame", 0))
-    else:
-        s.neutral_take, s.neutral_frame = "", 0
-    s.stabilize = ",".join(doc.get("stabilize", []))
-    rbf = doc.get("rbf", {})
-    solver = doc.get("solver", {})
-    if rbf.get("kernel") in {k[0] for k in KERNELS}:
-        s.rbf_kernel = rbf["kernel"]
-    if solver.get("type") in {k[0] for k in SOLVERS}:
-        s.solver_type = solver["type"]
+    s.document = json.dumps(doc)
+    s.map_path = path
+    s.mesh_object = mesh_object  # cleared when no mesh of the scene matches
+    s.mesh_name = v["mesh_name"]  # after mesh_object: its update sets mesh_name
+    for key in ("mesh_unit_mm", "neutral_take", "neutral_frame", "stabilize", "rbf_kernel",
+                "solver_type", "l2", "l1", "smoothing"):
+        setattr(s, key, v[key])
     s.loaded_kernel, s.loaded_solver_type = s.rbf_kernel, s.solver_type
-    s.l2 = float(solver.get("l2", 0))
-    s.l1 = float(solver.get("l1", 0))
-    s.smoothing = float(solver.get("smoothing", 0))
     s.markers.clear()
-    for entry in doc.get("markers", []):
+    for name, fields in v["markers"]:
         m = s.markers.add()
-        m.name = entry.get("name", "")
-        _set_marker(m, entry)
+        m.name = name
+        for k, x in fields.items():
+            setattr(m, k, x)
     s.active_marker = 0
 
 
@@ -233,10 +303,17 @@ def save_map(s, path, remember=True):
     path = os.path.abspath(bpy.path.abspath(path))
     doc = map_document(s, os.path.dirname(path))
     tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(doc, f, indent=2)
-        f.write("\n")
-    os.replace(tmp, path)  # never a half-written map
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(doc, f, indent=2)
+            f.write("\n")
+        os.replace(tmp, path)  # never a half-written map
+    finally:
+        if os.path.exists(tmp):  # a failed write leaves no path.tmp behind
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass
     if remember:
         s.map_path = path
         s.document = json.dumps(doc)
@@ -373,7 +450,10 @@ class RIGCAST_OT_map_load(bpy.types.Operator):
     def execute(self, context):
         try:
             load_map(settings(context), bpy.path.abspath(self.filepath), context)
-        except (OSError, ValueError, KeyError, TypeError) as e:
+        except MapError as e:  # names the file and the field
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        except OSError as e:
             self.report({"ERROR"}, "%s: %s" % (self.filepath, e))
             return {"CANCELLED"}
         return {"FINISHED"}

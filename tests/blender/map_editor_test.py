@@ -195,4 +195,75 @@ with u.TempDir() as tmp:
             ("label", "no point") in drawn, "unassigned marker not shown: %s" % drawn[:20])
     print("map_editor_test: round trip kept %d top-level fields and the unknown ones"
           % len(back))
+
+    # Settings the next file lacks are the defaults, not the previous map's.
+    def write(name, doc):
+        p = os.path.join(tmp, name)
+        with open(p, "w") as f:
+            json.dump(doc, f)
+        return p
+
+    first = copy.deepcopy(sample)
+    first["solver"]["type"], first["rbf"]["kernel"] = "hybrid", "cubic"
+    first["neutral"]["take"] = take
+    u.check("FINISHED" in bpy.ops.rigcast.map_load(filepath=write("first.json", first)), "load")
+    u.check((s.solver_type, s.rbf_kernel) == ("hybrid", "cubic"), "first map's settings")
+    second = copy.deepcopy(sample)
+    del second["solver"]["type"], second["rbf"]["kernel"], second["stabilize"]
+    second["solver"].pop("l1", None)
+    second["neutral"]["take"] = take
+    u.check("FINISHED" in bpy.ops.rigcast.map_load(filepath=write("second.json", second)), "load")
+    u.check((s.solver_type, s.rbf_kernel, s.stabilize, s.l1) == ("blendshape", "linear", "", 0.0),
+            "second map kept the first's settings: %s %s %r %g"
+            % (s.solver_type, s.rbf_kernel, s.stabilize, s.l1))
+    u.check("FINISHED" in bpy.ops.rigcast.map_save(filepath=os.path.join(tmp, "second_saved.json")),
+            "save")
+    with open(os.path.join(tmp, "second_saved.json")) as f:
+        back2 = json.load(f)
+    u.check("type" not in back2["solver"] and "kernel" not in back2.get("rbf", {}) and
+            "stabilize" not in back2 and "l1" not in back2["solver"],
+            "saved the previous map's settings: %s %s" % (back2["solver"], back2.get("rbf")))
+    print("map_editor_test: a map without solver.type / rbf.kernel saves them absent")
+
+    # A malformed map is refused with the file and field named; the editor is unchanged.
+    def editor_state():
+        return (s.document, s.map_path, s.mesh_name, s.mesh_object, s.solver_type, s.rbf_kernel,
+                s.l2, s.stabilize, s.neutral_take, [(m.name, m.vertex, m.extra) for m in s.markers])
+
+    kept = editor_state()
+    for label, field, change in (
+            ("rbf_number", '"rbf"', lambda d: d.__setitem__("rbf", 5)),
+            ("marker_number", '"markers[1]"', lambda d: d["markers"].__setitem__(1, 3)),
+            ("solver_list", '"solver"', lambda d: d.__setitem__("solver", [1])),
+            ("l2_text", '"solver.l2"', lambda d: d["solver"].__setitem__("l2", "big")),
+            ("vertex_text", '"markers[0]"', lambda d: d["markers"][0].__setitem__("vertex", "x"))):
+        bad = copy.deepcopy(sample)
+        bad["mesh"] = "SomeOtherMesh"
+        change(bad)
+        path = write(label + ".json", bad)
+        try:
+            bpy.ops.rigcast.map_load(filepath=path)
+            raise AssertionError("%s: malformed map loaded" % label)
+        except RuntimeError as e:
+            shown = str(e)
+        u.check(path in shown and field in shown, "%s: error %r" % (label, shown))
+        u.check(editor_state() == kept, "%s: editor changed by a refused map" % label)
+    print("map_editor_test: malformed maps refused, e.g. %s" % shown.strip())
+    # No mesh of the scene matches the map's: the previous map's mesh is not kept.
+    other_mesh = copy.deepcopy(second)
+    other_mesh["mesh"] = "NoSuchMesh"
+    u.check("FINISHED" in bpy.ops.rigcast.map_load(filepath=write("other.json", other_mesh)),
+            "load")
+    u.check(s.mesh_object is None and s.mesh_name == "NoSuchMesh",
+            "mesh_object %s kept" % s.mesh_object)
+
+    # A failed save leaves no path.tmp behind (here: the target is a folder).
+    target = os.path.join(tmp, "a_folder")
+    os.makedirs(os.path.join(target, "inside"))
+    try:
+        bpy.ops.rigcast.map_save(filepath=target)
+        raise AssertionError("saved over a folder")
+    except RuntimeError as e:
+        print("map_editor_test: save failure reported: %s" % str(e).strip())
+    u.check(not os.path.exists(target + ".tmp"), "failed save left %s.tmp" % target)
 print("map_editor_test: OK")
