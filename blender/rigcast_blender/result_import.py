@@ -166,12 +166,11 @@ def import_result(context, path):
         return layout, new, sorted(rates)
     except Exception as e:
         _restore(scene, state)
-        if isinstance(e, ImportFailed):
-            raise
         if isinstance(e, (OSError, ValueError, RuntimeError)) and str(e):
-            raise ImportFailed(str(e)) from e
-        # KeyError, IndexError, TypeError, ... from a malformed glTF
-        raise ImportFailed("malformed glTF %s (%s: %s)" % (path, type(e).__name__, e)) from e
+            text = str(e)
+        else:  # KeyError, IndexError, TypeError, ... from a malformed glTF
+            text = "malformed glTF (%s: %s)" % (type(e).__name__, e)
+        raise ImportFailed(text if path in text else "%s: %s" % (path, text)) from e
 
 
 class ImportFailed(RuntimeError):

@@ -95,8 +95,8 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
         output file stays for the user."""
         try:
             layout, _, _ = result_import.import_result(context, out)
-        except result_import.ImportFailed as e:  # the scene is as it was
-            self.report({"ERROR"}, "%s: %s" % (out, e))
+        except result_import.ImportFailed as e:  # the scene is as it was; names the file
+            self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
