@@ -134,6 +134,8 @@ std::string join_speakers(const std::vector<std::string>& s) {
 
 Status perception_plan_dir(const PerceptionPlanOptions& o, std::vector<std::string>* log) {
   if (o.out_dir.empty()) return InvalidInput("--out: expected a plan directory");
+  // Sizes first (at least one condition), before reading the evaluation.
+  RIGCAST_RETURN_IF_ERROR(check_plan_sizes(o.plan, 1));
   for (const char* name : {"bins.csv", "rmse.csv"})
     RIGCAST_RETURN_IF_ERROR(check_not_same_file((fs::path(o.eval_dir) / name).string(),
                                                 (fs::path(o.out_dir) / "key.csv").string()));

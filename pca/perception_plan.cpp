@@ -1,5 +1,6 @@
 #include "rigcast/pca/perception_plan.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -112,13 +113,36 @@ Expected<std::vector<PlanCondition>> read_evaluation_conditions(const std::strin
   return out;
 }
 
-Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& conditions,
-                                         const PlanOptions& o, std::vector<std::string>* warnings) {
-  if (conditions.empty()) return InvalidInput("perception plan: no conditions");
+Status check_plan_sizes(const PlanOptions& o, int64_t condition_count) {
   if (o.sentences < 1)
     return InvalidInput("--sentences: expected >= 1, found " + std::to_string(o.sentences));
   if (o.subjects < 1)
     return InvalidInput("--subjects: expected >= 1, found " + std::to_string(o.subjects));
+  if (o.sentences > kMaxPlanSentences)
+    return InvalidInput("--sentences: expected <= " + std::to_string(kMaxPlanSentences) +
+                        ", found " + std::to_string(o.sentences));
+  if (o.subjects > kMaxPlanSubjects)
+    return InvalidInput("--subjects: expected <= " + std::to_string(kMaxPlanSubjects) + ", found " +
+                        std::to_string(o.subjects));
+  const int64_t trials = static_cast<int64_t>(o.subjects) * condition_count * o.sentences;
+  if (trials > kMaxPlanTrials)
+    return InvalidInput(
+        "perception plan: --subjects x conditions x --sentences = " + std::to_string(o.subjects) +
+        " x " + std::to_string(condition_count) + " x " + std::to_string(o.sentences) + " = " +
+        std::to_string(trials) + " trials, expected <= " + std::to_string(kMaxPlanTrials));
+  return Status::Ok();
+}
+
+Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& conditions,
+                                         const PlanOptions& o, std::vector<std::string>* warnings) {
+  if (conditions.empty()) return InvalidInput("perception plan: no conditions");
+  RIGCAST_RETURN_IF_ERROR(check_plan_sizes(o, static_cast<int64_t>(conditions.size())));
+  const int64_t cell_bins = static_cast<int64_t>(conditions.size()) * o.sentences *
+                            static_cast<int64_t>(conditions[0].bins.size());
+  if (cell_bins > kMaxPlanTrials)
+    return InvalidInput(
+        "perception plan: conditions x --sentences x bins = " + std::to_string(cell_bins) +
+        ", expected <= " + std::to_string(kMaxPlanTrials));
   PerceptionPlan plan;
   plan.seed = o.seed;
   plan.sentences = o.sentences;

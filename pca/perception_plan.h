@@ -71,7 +71,14 @@ struct PlanOptions {
 // file, line and field; every condition must have the same number of bins and all k = 1..d.
 Expected<std::vector<PlanCondition>> read_evaluation_conditions(const std::string& eval_dir);
 
-// The plan; *warnings (optional) says when P does not allow equal views or full bin coverage.
+// Bounds on a plan's size: 1 <= sentences, subjects <= kMaxPlanSentences, kMaxPlanSubjects and
+// subjects x conditions x sentences (the trials) <= kMaxPlanTrials. Errors name the option.
+inline constexpr int kMaxPlanSentences = 100000, kMaxPlanSubjects = 100000;
+inline constexpr int64_t kMaxPlanTrials = 100000000;
+Status check_plan_sizes(const PlanOptions& options, int64_t condition_count);
+
+// The plan (sizes checked as check_plan_sizes); *warnings (optional) says when P does not allow
+// equal views or full bin coverage.
 Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& conditions,
                                          const PlanOptions& options,
                                          std::vector<std::string>* warnings = nullptr);

@@ -144,6 +144,37 @@ TEST(PerceptionPlan, FewSubjectsWarnAndBadInputsFail) {
       << bad.status().message();
 }
 
+// Plan sizes are bounded in the library: 10^9 subjects would otherwise overflow the cell count
+// and allocate a P x cells table.
+TEST(PerceptionPlan, SizesAreBounded) {
+  test::TempDir dir;
+  std::string eval;
+  ASSERT_NO_FATAL_FAILURE(eval = paper_eval_dir(dir));
+  auto conditions = read_evaluation_conditions(eval);
+  ASSERT_TRUE(conditions.ok());
+  struct Bad {
+    PlanOptions o;
+    std::string expect;
+  } bad[] = {
+      {{5, 1000000000, 1}, "--subjects: expected <= 100000, found 1000000000"},
+      {{100001, 40, 1}, "--sentences: expected <= 100000, found 100001"},
+      {{100000, 100000, 1}, "--subjects x conditions x --sentences = 100000 x 9 x 100000"},
+      {{20000, 1000, 1}, "trials, expected <= 100000000"},
+  };
+  for (const auto& b : bad) {
+    auto plan = perception_plan(*conditions, b.o);
+    ASSERT_FALSE(plan.ok());
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(plan.status().message().find(b.expect), std::string::npos) << plan.status().message();
+  }
+  // perception_plan_dir checks the sizes before reading the evaluation.
+  Status s =
+      perception_plan_dir({dir.file("nowhere"), dir.file("plan"), {5, 1000000000, 1}}, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
+  EXPECT_NE(s.message().find("--subjects"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(dir.file("plan")));
+}
+
 // Votes where bins 1..11 are always "different" and 12..20 never: the rule picks b = 12 and
 // k = 1 + the largest k any condition has in bin 11.
 TEST(VoteAnalysis, ChoiceOfKFollowsThePapersRule) {
