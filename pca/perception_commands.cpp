@@ -164,8 +164,12 @@ Status perception_plan_dir(const PerceptionPlanOptions& o, std::vector<std::stri
 Status perception_render(const PerceptionRenderOptions& o, std::vector<std::string>* log) {
   if (o.out_dir.empty()) return InvalidInput("--out: expected a video directory");
   if (o.bases.empty()) return InvalidInput("--basis: expected at least one basis.json");
-  if (o.width < 16 || o.height < 16 || o.width % 2 || o.height % 2)
-    return InvalidInput("--width/--height: expected even numbers >= 16");
+  constexpr int kMaxSide = 8192;
+  if (o.width < 16 || o.height < 16 || o.width % 2 || o.height % 2 || o.width > kMaxSide ||
+      o.height > kMaxSide)
+    return InvalidInput("--width/--height: expected even numbers in 16.." +
+                        std::to_string(kMaxSide) + ", found " + std::to_string(o.width) + " x " +
+                        std::to_string(o.height));
   if (!(o.cube_mm > 0)) return InvalidInput("--cube-mm: expected > 0");
   auto up = parse_axis("--up", o.up);
   if (!up.ok()) return up.status();
@@ -219,13 +223,45 @@ Status perception_render(const PerceptionRenderOptions& o, std::vector<std::stri
                          " (built from " + join_speakers(bases[0].speakers) + ")");
     }
   }
-  const bool mp4 = !o.png && ffmpeg_available();
   std::vector<std::string> inputs = o.bases;
   for (const auto& s : o.speakers) inputs.insert(inputs.end(), s.files.begin(), s.files.end());
+  // Load and check every take and target mean the videos need, so that a bad input fails
+  // before any video is written (and videos.csv never goes stale).
+  std::map<std::pair<std::string, int>, MarkerTake> takes;       // (file, basis)
+  std::map<std::pair<std::string, int>, Eigen::VectorXd> means;  // (target, basis)
+  for (int id : ids) {
+    const PlanComparison& c = plan->comparisons[id - 1];
+    const PlanCondition& cond = plan->conditions[c.condition];
+    const int bi = basis_of[c.condition];
+    const PcaBasis& basis = bases[bi];
+    const SpeakerSpec& spec = *speakers[cond.target];
+    const std::string& file = spec.files[c.sentence - 1];
+    const std::string stem = (fs::path(o.out_dir) / c.video).string();
+    for (const auto& in : inputs) {
+      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, stem + ".mp4"));
+      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, stem));
+    }
+    auto take_key = std::make_pair(file, bi);
+    if (!takes.count(take_key)) {
+      auto take = prepared_take(file, basis.stabilization, basis.names, o.read, &warnings);
+      if (!take.ok()) return take.status();
+      if (!(take->rate_hz > 0)) return InvalidInput(file + ": frame rate unknown");
+      takes.emplace(take_key, std::move(*take));
+    }
+    auto key = std::make_pair(cond.target, bi);
+    if (!means.count(key)) {
+      auto mean = target_mean(spec, basis, o.read);
+      if (!mean.ok()) return mean.status();
+      means[key] = *mean;
+    }
+  }
+  const bool mp4 = !o.png && ffmpeg_available();
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
   if (ec) return IoError(o.out_dir + ": cannot create directory: " + ec.message());
-  std::map<std::pair<std::string, int>, Eigen::VectorXd> means;
+  if (const int stale = remove_stale_partials(o.out_dir); stale > 0)
+    warnings.push_back(o.out_dir + ": removed " + std::to_string(stale) +
+                       " temporary file(s) left by an interrupted render");
   std::string index = "comparison,video,file,frames,rate_hz,width,height,original_side,k\n";
   const auto start = std::chrono::steady_clock::now();
   int64_t total_frames = 0;
@@ -234,22 +270,11 @@ Status perception_render(const PerceptionRenderOptions& o, std::vector<std::stri
     const PlanCondition& cond = plan->conditions[c.condition];
     const PcaBasis& basis = bases[basis_of[c.condition]];
     const SpeakerSpec& spec = *speakers[cond.target];
-    const std::string file = spec.files[c.sentence - 1];
+    const std::string& file = spec.files[c.sentence - 1];
     const std::string stem = (fs::path(o.out_dir) / c.video).string();
-    for (const auto& in : inputs) {
-      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, stem + ".mp4"));
-      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, stem));
-    }
-    auto take = prepared_take(file, basis.stabilization, basis.names, o.read, &warnings);
-    if (!take.ok()) return take.status();
-    if (!(take->rate_hz > 0)) return InvalidInput(file + ": frame rate unknown");
-    auto key = std::make_pair(cond.target, basis_of[c.condition]);
-    if (!means.count(key)) {
-      auto mean = target_mean(spec, basis, o.read);
-      if (!mean.ok()) return mean.status();
-      means[key] = *mean;
-    }
-    const Eigen::MatrixXd rec = reconstruction(*take, basis, means[key], c.k);
+    const MarkerTake* take = &takes.at(std::make_pair(file, basis_of[c.condition]));
+    const Eigen::MatrixXd rec = reconstruction(
+        *take, basis, means.at(std::make_pair(cond.target, basis_of[c.condition])), c.k);
     const int m = take->marker_count();
     const int n =
         o.max_frames > 0 ? std::min(o.max_frames, take->frame_count()) : take->frame_count();

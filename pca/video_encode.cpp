@@ -80,6 +80,28 @@ std::string temp_name(const std::string& path) {
 
 }  // namespace
 
+int remove_stale_partials(const std::string& dir) {
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() < 2 || name[0] != '.') continue;
+    const size_t at = name.rfind(".partial");
+    if (at == std::string::npos || at == 0) continue;
+    std::string rest = name.substr(at + 8);
+    if (rest.size() > 4 && rest.compare(rest.size() - 4, 4, ".log") == 0)
+      rest.resize(rest.size() - 4);
+    if (rest.empty() || rest.find_first_not_of("0123456789") != std::string::npos) continue;
+    stale.push_back(it->path());
+  }
+  int removed = 0;
+  for (const auto& p : stale) {
+    std::error_code rm;
+    if (fs::remove_all(p, rm) > 0 && !rm) ++removed;
+  }
+  return removed;
+}
+
 bool ffmpeg_available() {
   static const bool yes = [] {
     const std::string log = temp_name((fs::temp_directory_path() / "rigcast_ffmpeg").string());

@@ -38,5 +38,8 @@ Status write_frame(VideoOutput& video, const Image& frame);
 Status close_video(VideoOutput& video);
 // Stops and removes everything written (after an error).
 void abort_video(VideoOutput& video);
+// Removes the temporary files and folders (.NAME.partialN, .NAME.partialN.log) that a killed
+// run left in `dir`; returns how many entries were removed.
+int remove_stale_partials(const std::string& dir);
 
 }  // namespace rigcast

@@ -452,6 +452,81 @@ TEST(PerceptionRender, BadInputsFailBeforeAnyVideo) {
   EXPECT_NE(s.message().find("missing"), std::string::npos);
 }
 
+TEST(PerceptionRender, SizesAreBounded) {
+  RenderFixture f;
+  for (auto [w, h] : {std::pair{8194, 120}, std::pair{160, 8194}, std::pair{1 << 30, 1 << 30}}) {
+    auto o = f.options(f.dir.file("out"), true);
+    o.width = w;
+    o.height = h;
+    Status s = perception_render(o, nullptr);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
+    EXPECT_NE(s.message().find("--width/--height: expected even numbers in 16..8192"),
+              std::string::npos)
+        << s.message();
+    EXPECT_FALSE(fs::exists(f.dir.file("out")));
+  }
+  auto o = f.options(f.dir.file("out"), true);
+  o.width = 8192;
+  o.height = 16;
+  o.max_frames = 1;
+  o.comparisons = {1};
+  Status s = perception_render(o, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+}
+
+// A bad take of a later comparison (another target) fails before the first video is written.
+TEST(PerceptionRender, BadTakeOfALaterComparisonFailsBeforeAnyVideo) {
+  RenderFixture f;
+  PerceptionPlan plan = f.plan;
+  PlanCondition two = plan.conditions[0];
+  two.target = "two";
+  plan.conditions.push_back(two);
+  plan.comparisons[1].condition = 1;
+  plan.comparisons[1].video = "two_self_s01_b02";
+  const std::string plan_dir = f.dir.file("plan2");
+  ASSERT_TRUE(write_perception_plan(plan, plan_dir).ok());
+  std::ofstream(f.dir.file("bad.c3d")) << "not a c3d file";
+  auto o = f.options(f.dir.file("out"), true);
+  o.plan_dir = plan_dir;
+  o.speakers = {{"spk", {f.take_file}}, {"two", {f.dir.file("bad.c3d")}}};
+  Status s = perception_render(o, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("bad.c3d"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(f.dir.file("out"))) << "a video was written before the check";
+  // With a good take for "two" both videos and videos.csv are written.
+  o.speakers[1].files = {f.take_file};
+  s = perception_render(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_TRUE(fs::exists(f.dir.file("out/spk_self_s01_b01")));
+  EXPECT_TRUE(fs::exists(f.dir.file("out/two_self_s01_b02")));
+  EXPECT_TRUE(fs::exists(f.dir.file("out/videos.csv")));
+}
+
+// Temporary files a killed render left (.X.mp4.partialN, its .log, PNG .X.partialN folders)
+// are removed when the next render starts; other hidden files stay.
+TEST(PerceptionRender, RemovesStalePartialFiles) {
+  RenderFixture f;
+  const std::string out = f.dir.file("out");
+  fs::create_directories(out + "/.spk_self_s01_b02.partial99");
+  std::ofstream(out + "/.spk_self_s01_b02.partial99/frame_00001.png") << "x";
+  std::ofstream(out + "/.spk_self_s01_b01.mp4.partial123") << "x";
+  std::ofstream(out + "/.spk_self_s01_b01.mp4.partial123.log") << "x";
+  std::ofstream(out + "/.notes.partial") << "keep";
+  std::ofstream(out + "/keep.partial5") << "keep";
+  auto o = f.options(out, true);
+  o.comparisons = {1};
+  std::vector<std::string> log;
+  Status s = perception_render(o, &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b02.partial99"));
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b01.mp4.partial123"));
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b01.mp4.partial123.log"));
+  EXPECT_TRUE(fs::exists(out + "/.notes.partial"));
+  EXPECT_TRUE(fs::exists(out + "/keep.partial5"));
+  ASSERT_FALSE(log.empty());
+  EXPECT_NE(log[0].find("removed 3 temporary file(s)"), std::string::npos) << log[0];
+}
+
 // PNG frames (the fallback without ffmpeg) read back bit-exactly, and zlib agrees.
 TEST(PngImage, RoundTripsAndZlibDecodesIt) {
   test::TempDir dir;
