@@ -156,6 +156,7 @@ Expected<VoteAnalysis> vote_analysis(const std::vector<Vote>& votes, const VoteA
     }
   const int npairs = nb * (nb - 1) / 2;
   a.alpha_bonferroni = npairs > 0 ? o.alpha / npairs : o.alpha;
+  WilcoxonPmfCache pmf_cache;  // exact null distributions, one per n (n repeats across pairs)
   for (int i = 1; i <= nb; ++i)
     for (int j = i + 1; j <= nb; ++j) {
       std::vector<double> x, y;
@@ -172,7 +173,7 @@ Expected<VoteAnalysis> vote_analysis(const std::vector<Vote>& votes, const VoteA
       bool any_nonzero = false;
       for (size_t t = 0; t < x.size(); ++t) any_nonzero |= x[t] != y[t];
       if (any_nonzero || (o.test.zero_method == ZeroMethod::kZsplit && !x.empty())) {
-        auto w = wilcoxon(x, y, o.test);
+        auto w = wilcoxon(x, y, o.test, &pmf_cache);
         if (!w.ok()) return w.status();
         p.statistic = w->statistic;
         p.p_value = w->p_value;

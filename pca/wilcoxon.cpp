@@ -86,7 +86,14 @@ std::vector<double> wilcoxon_null_pmf(int n) {
   return c;
 }
 
-Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d_in, const WilcoxonOptions& o) {
+const std::vector<double>& WilcoxonPmfCache::pmf(int n) {
+  auto it = by_n_.find(n);
+  if (it == by_n_.end()) it = by_n_.emplace(n, wilcoxon_null_pmf(n)).first;
+  return it->second;
+}
+
+Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d_in, const WilcoxonOptions& o,
+                                  WilcoxonPmfCache* cache) {
   for (size_t i = 0; i < d_in.size(); ++i)
     if (!std::isfinite(d_in[i]))
       return InvalidInput("wilcoxon: difference " + std::to_string(i + 1) +
@@ -100,6 +107,10 @@ Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d_in, const Wilcoxo
       o.mode == WilcoxonMode::kExact || (o.mode == WilcoxonMode::kAuto && d_in.size() <= 50);
   const int n_zero = static_cast<int>(std::count(d_in.begin(), d_in.end(), 0.0));
   if (n_zero > 0) exact = false;
+  if (exact && d_in.size() > static_cast<size_t>(kMaxExactWilcoxon))
+    return InvalidInput("--mode exact: n = " + std::to_string(d_in.size()) +
+                        " differences, expected <= " + std::to_string(kMaxExactWilcoxon) +
+                        " (the exact distribution needs O(n^3) time; use auto or approx)");
   std::vector<double> d = d_in;
   if (!exact) {
     if (o.zero_method != ZeroMethod::kZsplit && n_zero == static_cast<int>(d.size()))
@@ -153,7 +164,9 @@ Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d_in, const Wilcoxo
     res.z = z;
     res.p_value = 2.0 * ndtr(-std::fabs(z));
   } else {
-    const std::vector<double> pmf = wilcoxon_null_pmf(count);
+    std::vector<double> own;
+    if (!cache) own = wilcoxon_null_pmf(count);
+    const std::vector<double>& pmf = cache ? cache->pmf(count) : own;
     const auto rp = static_cast<size_t>(r_plus);  // truncation, as scipy's int()
     double p;
     if (rp == (pmf.size() - 1) / 2) {
@@ -170,13 +183,13 @@ Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d_in, const Wilcoxo
 }
 
 Expected<WilcoxonResult> wilcoxon(const std::vector<double>& x, const std::vector<double>& y,
-                                  const WilcoxonOptions& o) {
+                                  const WilcoxonOptions& o, WilcoxonPmfCache* cache) {
   if (x.size() != y.size())
     return InvalidInput("wilcoxon: x has " + std::to_string(x.size()) + " values but y has " +
                         std::to_string(y.size()) + "; paired samples need the same length");
   std::vector<double> d(x.size());
   for (size_t i = 0; i < x.size(); ++i) d[i] = x[i] - y[i];
-  return wilcoxon(d, o);
+  return wilcoxon(d, o, cache);
 }
 
 }  // namespace rigcast

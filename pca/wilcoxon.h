@@ -14,6 +14,7 @@
 //   * statistic T = min(r_plus, r_minus).
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -44,13 +45,30 @@ Expected<WilcoxonMode> parse_wilcoxon_mode(const std::string& text);
 const char* zero_method_name(ZeroMethod m);
 const char* wilcoxon_mode_name(WilcoxonMode m);
 
+// Exact null distributions by n, reused across calls (wilcoxon_null_pmf costs O(n^3)).
+class WilcoxonPmfCache {
+ public:
+  const std::vector<double>& pmf(int n);
+
+ private:
+  std::map<int, std::vector<double>> by_n_;
+};
+
+// mode exact refuses more differences than this (the exact table is O(n^2) memory, O(n^3)
+// time); auto only goes exact for n <= 50.
+inline constexpr int kMaxExactWilcoxon = 2000;
+
 // Test on the differences d = x - y. Errors: a non-finite difference; every difference zero in
-// approx mode with wilcox or pratt (scipy raises there too). No differences at all gives
+// approx mode with wilcox or pratt (scipy raises there too); mode exact with more than
+// kMaxExactWilcoxon differences. No differences at all gives
 // statistic and p NaN, n = 0 (as scipy).
-Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d, const WilcoxonOptions& options);
+// `cache` (optional) keeps exact null distributions for later calls.
+Expected<WilcoxonResult> wilcoxon(const std::vector<double>& d, const WilcoxonOptions& options,
+                                  WilcoxonPmfCache* cache = nullptr);
 // Paired samples: x and y must have the same length.
 Expected<WilcoxonResult> wilcoxon(const std::vector<double>& x, const std::vector<double>& y,
-                                  const WilcoxonOptions& options);
+                                  const WilcoxonOptions& options,
+                                  WilcoxonPmfCache* cache = nullptr);
 
 // P(R_plus = r) for r = 0..n(n+1)/2 under the null (no ties), scipy's recursion.
 std::vector<double> wilcoxon_null_pmf(int n);

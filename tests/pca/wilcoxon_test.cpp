@@ -201,5 +201,43 @@ TEST(Wilcoxon, ErrorsAndEdges) {
   EXPECT_FALSE(parse_wilcoxon_mode("exactly").ok());
 }
 
+// Mode exact builds an O(n^2) table in O(n^3) time: refused above kMaxExactWilcoxon differences
+// (naming --mode exact and n); auto is exact only up to n = 50, so large samples still work.
+TEST(Wilcoxon, ExactRefusesLargeSamples) {
+  std::vector<double> d(kMaxExactWilcoxon + 1);
+  for (size_t i = 0; i < d.size(); ++i) d[i] = (i % 3 == 0 ? -1.0 : 1.0) * (1.0 + i);
+  auto r = wilcoxon(d, {ZeroMethod::kWilcox, false, WilcoxonMode::kExact});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+  EXPECT_NE(r.status().message().find("--mode exact: n = 2001"), std::string::npos)
+      << r.status().message();
+  for (WilcoxonMode mode : {WilcoxonMode::kAuto, WilcoxonMode::kApprox}) {
+    auto a = wilcoxon(d, {ZeroMethod::kWilcox, false, mode});
+    ASSERT_TRUE(a.ok()) << a.status().message();
+    EXPECT_FALSE(a->exact);
+  }
+  d.pop_back();
+  d.resize(300);
+  auto small = wilcoxon(d, {ZeroMethod::kWilcox, false, WilcoxonMode::kExact});
+  ASSERT_TRUE(small.ok()) << small.status().message();
+  EXPECT_TRUE(small->exact);
+}
+
+// The per-n cache of exact null distributions gives the same results as building them anew.
+TEST(Wilcoxon, PmfCacheGivesTheSameResults) {
+  WilcoxonPmfCache cache;
+  const WilcoxonOptions exact{ZeroMethod::kWilcox, false, WilcoxonMode::kExact};
+  for (int rep = 0; rep < 3; ++rep)
+    for (int n = 1; n <= 40; n += 3) {
+      std::vector<double> d(n);
+      for (int i = 0; i < n; ++i) d[i] = ((i * 7 + rep) % 5 < 2 ? -1.0 : 1.0) * (i + 1 + rep);
+      auto a = wilcoxon(d, exact), b = wilcoxon(d, exact, &cache);
+      ASSERT_TRUE(a.ok() && b.ok());
+      EXPECT_EQ(a->p_value, b->p_value) << "n " << n;
+      EXPECT_EQ(a->statistic, b->statistic);
+    }
+  EXPECT_EQ(cache.pmf(40), wilcoxon_null_pmf(40));
+}
+
 }  // namespace
 }  // namespace rigcast
