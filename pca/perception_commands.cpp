@@ -376,6 +376,12 @@ Status perception_analyze(const PerceptionAnalyzeOptions& o, std::vector<std::st
                    " after Bonferroni");
     log->push_back("chosen k = " + std::to_string(a->choice.k) + " (bin " +
                    std::to_string(a->choice.bin) + "): " + a->choice.reason);
+    if (o.plan_dir.empty() && a->choice.bin > 1)
+      log->push_back(
+          "warning: without --plan the chosen k is only 1 + the largest k shown in bin " +
+          std::to_string(a->choice.bin - 1) +
+          " (a representative k), not 1 + that bin's last k, and may be too low; "
+          "give --plan for the paper's rule");
     log->push_back(o.out_dir +
                    ": per_bin.csv, per_bin_method.csv, bin_pairs.csv, table2.txt, "
                    "fig5_votes.svg, chosen_k.json, report.html");

@@ -65,7 +65,9 @@ Expected<std::vector<Vote>> parse_votes(std::string_view text, const std::string
       if (!e->ok()) return e->status();
     if (*sentence < 1 || *bin < 1 || *k < 1)
       return InvalidInput(t->where(r) + "sentence, bin and k: expected >= 1");
-    if (*bin > 1000) return InvalidInput(t->where(r) + "bin: expected <= 1000");
+    if (*bin > kMaxVoteBins)
+      return InvalidInput(t->where(r) + "bin: expected 1.." + std::to_string(kMaxVoteBins) +
+                          ", found " + std::to_string(*bin));
     v.sentence = *sentence;
     v.bin = *bin;
     v.k = *k;
@@ -120,6 +122,9 @@ Expected<VoteAnalysis> vote_analysis(const std::vector<Vote>& votes, const VoteA
     return InvalidInput("votes name bin " + std::to_string(a.bins) + " but the plan has " +
                         std::to_string(plan->bins) + " bins");
   if (plan) a.bins = plan->bins;
+  if (a.bins > kMaxVoteBins)
+    return InvalidInput("the plan has " + std::to_string(a.bins) + " bins, expected 1.." +
+                        std::to_string(kMaxVoteBins));
   const int nb = a.bins;
   std::vector<std::string> methods;
   for (const Vote& v : votes)

@@ -26,6 +26,9 @@
 
 namespace rigcast {
 
+// Bins a votes CSV may name (B bins give B (B - 1) / 2 tests).
+inline constexpr int kMaxVoteBins = 100;
+
 struct Vote {
   std::string subject;
   int sentence = 0;

@@ -244,6 +244,66 @@ TEST(VoteAnalysis, ChoiceOfKFollowsThePapersRule) {
   EXPECT_EQ(again->size(), votes.size());
 }
 
+// A single non-adjacent significant pair: bins 5 and 18 differ (bin 5 "different" from both
+// viewers in 3 cells, bin 18 from neither in 3 other cells, every other comparison one of two)
+// and no other pair does. The rule (smallest b with no significant pair inside b..20) gives
+// b = 6, k = 1 + the largest k any condition has in bin 5.
+TEST(VoteAnalysis, ChoiceOfKWithOneNonAdjacentPair) {
+  test::TempDir dir;
+  std::string eval;
+  ASSERT_NO_FATAL_FAILURE(eval = paper_eval_dir(dir));
+  auto conditions = read_evaluation_conditions(eval);
+  ASSERT_TRUE(conditions.ok());
+  auto plan = perception_plan(*conditions, {5, 40, 9});
+  ASSERT_TRUE(plan.ok());
+  std::vector<Vote> votes;
+  std::map<int, int> voted;  // comparison -> votes so far
+  for (int s = 0; s < 40; ++s)
+    for (int id : plan->playlists[s]) {
+      const auto& c = plan->comparisons[id - 1];
+      ASSERT_EQ(c.views, 2);
+      bool different = voted[id]++ == 0;  // one of the two viewers
+      if (c.bin == 5 && c.condition == 0 && c.sentence <= 3) different = true;
+      if (c.bin == 18 && c.condition == 1 && c.sentence <= 3) different = false;
+      votes.push_back({std::to_string(s + 1), c.sentence, (*conditions)[c.condition].target,
+                       (*conditions)[c.condition].method, c.bin, c.k, c.original_left, different});
+    }
+  auto a = vote_analysis(votes, {}, &*plan);
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  ASSERT_EQ(a->pairs.size(), 190u);
+  for (const auto& p : a->pairs)
+    EXPECT_EQ(p.significant, p.bin_a == 5 && p.bin_b == 18)
+        << p.bin_a << "," << p.bin_b << " p = " << p.p_value;
+  EXPECT_EQ(a->choice.bin, 6);
+  int k5 = 0;
+  for (const auto& c : *conditions) k5 = std::max(k5, c.bins[4].last);
+  EXPECT_EQ(a->choice.k, k5 + 1);
+  EXPECT_EQ(a->choice.k_source, "plan");
+
+  // analyze warns when the k comes from the votes (no --plan), and not with it.
+  std::ofstream(dir.file("votes.csv")) << votes_csv(votes);
+  ASSERT_TRUE(perception_plan_dir({eval, dir.file("plan"), {5, 40, 9}}, nullptr).ok());
+  PerceptionAnalyzeOptions ao;
+  ao.votes = dir.file("votes.csv");
+  ao.out_dir = dir.file("analysis");
+  std::vector<std::string> log;
+  ASSERT_TRUE(perception_analyze(ao, &log).ok());
+  auto warned = [](const std::vector<std::string>& lines) {
+    for (const auto& l : lines)
+      if (l.rfind("warning: without --plan the chosen k", 0) == 0) return true;
+    return false;
+  };
+  EXPECT_TRUE(warned(log));
+  const auto chosen = nlohmann::json::parse(test::slurp(dir.file("analysis/chosen_k.json")));
+  EXPECT_EQ(chosen["bin"], 6);
+  ao.plan_dir = dir.file("plan");
+  log.clear();
+  ASSERT_TRUE(perception_analyze(ao, &log).ok());
+  EXPECT_FALSE(warned(log));
+  const auto with_plan = nlohmann::json::parse(test::slurp(dir.file("analysis/chosen_k.json")));
+  EXPECT_EQ(with_plan["k"], k5 + 1);
+}
+
 TEST(VoteAnalysis, SimulatedViewersGiveThePapersShape) {
   test::TempDir dir;
   std::string eval;
@@ -284,6 +344,7 @@ TEST(VoteAnalysis, BadVotesNameFileLineAndField) {
        "v.csv:3: sentence: expected an integer"},
       {h + "1,1,a,self,1,1,up,same\n", "v.csv:2: original_side: expected left or right"},
       {h + "1,1,,self,1,1,left,same\n", "v.csv:2: target: expected a value"},
+      {h + "1,1,a,self,101,1,left,same\n", "v.csv:2: bin: expected 1..100, found 101"},
       {h, "v.csv: expected at least one vote"},
       {"", "v.csv: empty file"},
   };
