@@ -94,6 +94,11 @@ std::string edited_json(const std::string& path, const std::function<void(nlohma
 
 std::vector<Case> cases() {
   auto none = [](const std::string&) {};
+  std::string exact_x, exact_y;  // 2001 pairs: more than --mode exact accepts
+  for (int i = 0; i < 2001; ++i) {
+    exact_x += (i ? "," : "") + std::to_string(i % 7);
+    exact_y += (i ? "," : "") + std::to_string(i % 5 + 10);
+  }
   auto file = [](const std::string& name, const std::string& text) {
     return [=](const std::string& d) { write(d + "/" + name, text); };
   };
@@ -310,6 +315,27 @@ std::vector<Case> cases() {
        "nope"},
       {"render_missing_plan", none,
        "perception render --plan nope --basis basis.json --speaker a=take.c3d --out vid", "nope"},
+      {"plan_too_many_subjects", none,
+       "perception plan --eval nope --sentences 2 --subjects 1000000000 --out pl",
+       "--subjects: expected <= 100000"},
+      {"plan_too_many_trials", none,
+       "perception plan --eval nope --sentences 100000 --subjects 100000 --out pl", "trials"},
+      {"render_too_wide", none,
+       "perception render --plan nope --basis basis.json --speaker a=take.c3d --out vid "
+       "--width 100000",
+       "--width"},
+      {"render_too_high", none,
+       "perception render --plan nope --basis basis.json --speaker a=take.c3d --out vid "
+       "--height 8194",
+       "--height"},
+      {"votes_too_many_bins",
+       file(
+           "v.csv",
+           "subject,sentence,target,method,bin,k,original_side,answer\n1,1,a,m,1000,3,left,same\n"),
+       "perception analyze v.csv --out an", "v.csv:2: bin: expected 1..100"},
+      {"wilcoxon_exact_too_large", none,
+       "perception wilcoxon --mode exact --x " + exact_x + " --y " + exact_y,
+       "--mode exact: n = 2001"},
       // info on characters
       {"info_garbage_glb", file("g.glb", "glTF\x02\x00\x00\x00garbage"), "info g.glb", "g.glb"},
       {"info_empty_folder", [](const std::string& d) { fs::create_directory(d + "/empty"); },
