@@ -144,6 +144,37 @@ TEST(PerceptionPlan, FewSubjectsWarnAndBadInputsFail) {
       << bad.status().message();
 }
 
+// Plan sizes are bounded in the library: 10^9 subjects would otherwise overflow the cell count
+// and allocate a P x cells table.
+TEST(PerceptionPlan, SizesAreBounded) {
+  test::TempDir dir;
+  std::string eval;
+  ASSERT_NO_FATAL_FAILURE(eval = paper_eval_dir(dir));
+  auto conditions = read_evaluation_conditions(eval);
+  ASSERT_TRUE(conditions.ok());
+  struct Bad {
+    PlanOptions o;
+    std::string expect;
+  } bad[] = {
+      {{5, 1000000000, 1}, "--subjects: expected <= 100000, found 1000000000"},
+      {{100001, 40, 1}, "--sentences: expected <= 100000, found 100001"},
+      {{100000, 100000, 1}, "--subjects x conditions x --sentences = 100000 x 9 x 100000"},
+      {{20000, 1000, 1}, "trials, expected <= 100000000"},
+  };
+  for (const auto& b : bad) {
+    auto plan = perception_plan(*conditions, b.o);
+    ASSERT_FALSE(plan.ok());
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(plan.status().message().find(b.expect), std::string::npos) << plan.status().message();
+  }
+  // perception_plan_dir checks the sizes before reading the evaluation.
+  Status s =
+      perception_plan_dir({dir.file("nowhere"), dir.file("plan"), {5, 1000000000, 1}}, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
+  EXPECT_NE(s.message().find("--subjects"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(dir.file("plan")));
+}
+
 // Votes where bins 1..11 are always "different" and 12..20 never: the rule picks b = 12 and
 // k = 1 + the largest k any condition has in bin 11.
 TEST(VoteAnalysis, ChoiceOfKFollowsThePapersRule) {
@@ -213,6 +244,66 @@ TEST(VoteAnalysis, ChoiceOfKFollowsThePapersRule) {
   EXPECT_EQ(again->size(), votes.size());
 }
 
+// A single non-adjacent significant pair: bins 5 and 18 differ (bin 5 "different" from both
+// viewers in 3 cells, bin 18 from neither in 3 other cells, every other comparison one of two)
+// and no other pair does. The rule (smallest b with no significant pair inside b..20) gives
+// b = 6, k = 1 + the largest k any condition has in bin 5.
+TEST(VoteAnalysis, ChoiceOfKWithOneNonAdjacentPair) {
+  test::TempDir dir;
+  std::string eval;
+  ASSERT_NO_FATAL_FAILURE(eval = paper_eval_dir(dir));
+  auto conditions = read_evaluation_conditions(eval);
+  ASSERT_TRUE(conditions.ok());
+  auto plan = perception_plan(*conditions, {5, 40, 9});
+  ASSERT_TRUE(plan.ok());
+  std::vector<Vote> votes;
+  std::map<int, int> voted;  // comparison -> votes so far
+  for (int s = 0; s < 40; ++s)
+    for (int id : plan->playlists[s]) {
+      const auto& c = plan->comparisons[id - 1];
+      ASSERT_EQ(c.views, 2);
+      bool different = voted[id]++ == 0;  // one of the two viewers
+      if (c.bin == 5 && c.condition == 0 && c.sentence <= 3) different = true;
+      if (c.bin == 18 && c.condition == 1 && c.sentence <= 3) different = false;
+      votes.push_back({std::to_string(s + 1), c.sentence, (*conditions)[c.condition].target,
+                       (*conditions)[c.condition].method, c.bin, c.k, c.original_left, different});
+    }
+  auto a = vote_analysis(votes, {}, &*plan);
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  ASSERT_EQ(a->pairs.size(), 190u);
+  for (const auto& p : a->pairs)
+    EXPECT_EQ(p.significant, p.bin_a == 5 && p.bin_b == 18)
+        << p.bin_a << "," << p.bin_b << " p = " << p.p_value;
+  EXPECT_EQ(a->choice.bin, 6);
+  int k5 = 0;
+  for (const auto& c : *conditions) k5 = std::max(k5, c.bins[4].last);
+  EXPECT_EQ(a->choice.k, k5 + 1);
+  EXPECT_EQ(a->choice.k_source, "plan");
+
+  // analyze warns when the k comes from the votes (no --plan), and not with it.
+  std::ofstream(dir.file("votes.csv")) << votes_csv(votes);
+  ASSERT_TRUE(perception_plan_dir({eval, dir.file("plan"), {5, 40, 9}}, nullptr).ok());
+  PerceptionAnalyzeOptions ao;
+  ao.votes = dir.file("votes.csv");
+  ao.out_dir = dir.file("analysis");
+  std::vector<std::string> log;
+  ASSERT_TRUE(perception_analyze(ao, &log).ok());
+  auto warned = [](const std::vector<std::string>& lines) {
+    for (const auto& l : lines)
+      if (l.rfind("warning: without --plan the chosen k", 0) == 0) return true;
+    return false;
+  };
+  EXPECT_TRUE(warned(log));
+  const auto chosen = nlohmann::json::parse(test::slurp(dir.file("analysis/chosen_k.json")));
+  EXPECT_EQ(chosen["bin"], 6);
+  ao.plan_dir = dir.file("plan");
+  log.clear();
+  ASSERT_TRUE(perception_analyze(ao, &log).ok());
+  EXPECT_FALSE(warned(log));
+  const auto with_plan = nlohmann::json::parse(test::slurp(dir.file("analysis/chosen_k.json")));
+  EXPECT_EQ(with_plan["k"], k5 + 1);
+}
+
 TEST(VoteAnalysis, SimulatedViewersGiveThePapersShape) {
   test::TempDir dir;
   std::string eval;
@@ -253,6 +344,7 @@ TEST(VoteAnalysis, BadVotesNameFileLineAndField) {
        "v.csv:3: sentence: expected an integer"},
       {h + "1,1,a,self,1,1,up,same\n", "v.csv:2: original_side: expected left or right"},
       {h + "1,1,,self,1,1,left,same\n", "v.csv:2: target: expected a value"},
+      {h + "1,1,a,self,101,1,left,same\n", "v.csv:2: bin: expected 1..100, found 101"},
       {h, "v.csv: expected at least one vote"},
       {"", "v.csv: empty file"},
   };
@@ -419,6 +511,81 @@ TEST(PerceptionRender, BadInputsFailBeforeAnyVideo) {
   s = perception_render(o, nullptr);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("missing"), std::string::npos);
+}
+
+TEST(PerceptionRender, SizesAreBounded) {
+  RenderFixture f;
+  for (auto [w, h] : {std::pair{8194, 120}, std::pair{160, 8194}, std::pair{1 << 30, 1 << 30}}) {
+    auto o = f.options(f.dir.file("out"), true);
+    o.width = w;
+    o.height = h;
+    Status s = perception_render(o, nullptr);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
+    EXPECT_NE(s.message().find("--width/--height: expected even numbers in 16..8192"),
+              std::string::npos)
+        << s.message();
+    EXPECT_FALSE(fs::exists(f.dir.file("out")));
+  }
+  auto o = f.options(f.dir.file("out"), true);
+  o.width = 8192;
+  o.height = 16;
+  o.max_frames = 1;
+  o.comparisons = {1};
+  Status s = perception_render(o, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+}
+
+// A bad take of a later comparison (another target) fails before the first video is written.
+TEST(PerceptionRender, BadTakeOfALaterComparisonFailsBeforeAnyVideo) {
+  RenderFixture f;
+  PerceptionPlan plan = f.plan;
+  PlanCondition two = plan.conditions[0];
+  two.target = "two";
+  plan.conditions.push_back(two);
+  plan.comparisons[1].condition = 1;
+  plan.comparisons[1].video = "two_self_s01_b02";
+  const std::string plan_dir = f.dir.file("plan2");
+  ASSERT_TRUE(write_perception_plan(plan, plan_dir).ok());
+  std::ofstream(f.dir.file("bad.c3d")) << "not a c3d file";
+  auto o = f.options(f.dir.file("out"), true);
+  o.plan_dir = plan_dir;
+  o.speakers = {{"spk", {f.take_file}}, {"two", {f.dir.file("bad.c3d")}}};
+  Status s = perception_render(o, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("bad.c3d"), std::string::npos) << s.message();
+  EXPECT_FALSE(fs::exists(f.dir.file("out"))) << "a video was written before the check";
+  // With a good take for "two" both videos and videos.csv are written.
+  o.speakers[1].files = {f.take_file};
+  s = perception_render(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_TRUE(fs::exists(f.dir.file("out/spk_self_s01_b01")));
+  EXPECT_TRUE(fs::exists(f.dir.file("out/two_self_s01_b02")));
+  EXPECT_TRUE(fs::exists(f.dir.file("out/videos.csv")));
+}
+
+// Temporary files a killed render left (.X.mp4.partialN, its .log, PNG .X.partialN folders)
+// are removed when the next render starts; other hidden files stay.
+TEST(PerceptionRender, RemovesStalePartialFiles) {
+  RenderFixture f;
+  const std::string out = f.dir.file("out");
+  fs::create_directories(out + "/.spk_self_s01_b02.partial99");
+  std::ofstream(out + "/.spk_self_s01_b02.partial99/frame_00001.png") << "x";
+  std::ofstream(out + "/.spk_self_s01_b01.mp4.partial123") << "x";
+  std::ofstream(out + "/.spk_self_s01_b01.mp4.partial123.log") << "x";
+  std::ofstream(out + "/.notes.partial") << "keep";
+  std::ofstream(out + "/keep.partial5") << "keep";
+  auto o = f.options(out, true);
+  o.comparisons = {1};
+  std::vector<std::string> log;
+  Status s = perception_render(o, &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b02.partial99"));
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b01.mp4.partial123"));
+  EXPECT_FALSE(fs::exists(out + "/.spk_self_s01_b01.mp4.partial123.log"));
+  EXPECT_TRUE(fs::exists(out + "/.notes.partial"));
+  EXPECT_TRUE(fs::exists(out + "/keep.partial5"));
+  ASSERT_FALSE(log.empty());
+  EXPECT_NE(log[0].find("removed 3 temporary file(s)"), std::string::npos) << log[0];
 }
 
 // PNG frames (the fallback without ffmpeg) read back bit-exactly, and zlib agrees.
