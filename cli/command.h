@@ -23,6 +23,8 @@ void add_batch_commands(CLI::App& app, Action* action);
 
 // Prints "rigcast: <message>" on one line to stderr and returns the exit code for it.
 int report(const Status& status);
+// On success prints the command's log lines to stdout; then report(status).
+int print_log(const Status& status, const std::vector<std::string>& log);
 // Prints each warning as "rigcast: warning: <text>".
 void print_warnings(const std::vector<std::string>& warnings);
 

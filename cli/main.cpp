@@ -14,6 +14,12 @@ int report(const Status& status) {
   return status.code() == StatusCode::kInternal ? 1 : 2;
 }
 
+int print_log(const Status& s, const std::vector<std::string>& log) {
+  if (s.ok())
+    for (const auto& line : log) std::printf("%s\n", line.c_str());
+  return report(s);
+}
+
 void print_warnings(const std::vector<std::string>& warnings) {
   for (const auto& w : warnings) std::fprintf(stderr, "rigcast: warning: %s\n", w.c_str());
 }

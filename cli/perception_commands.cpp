@@ -34,12 +34,6 @@ Status finish_test(const TestArgs& a, WilcoxonOptions* o) {
   return Status::Ok();
 }
 
-int print_log(const Status& s, const std::vector<std::string>& log) {
-  if (s.ok())
-    for (const auto& line : log) std::printf("%s\n", line.c_str());
-  return report(s);
-}
-
 }  // namespace
 
 void add_perception_commands(CLI::App& app, Action* action) {

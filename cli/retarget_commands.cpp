@@ -7,16 +7,6 @@
 #include "rigcast/retarget/retarget_command.h"
 
 namespace rigcast::cli {
-namespace {
-
-int print_log(const Status& s, const std::vector<std::string>& log) {
-  if (s.ok())
-    for (const auto& line : log) std::printf("%s\n", line.c_str());
-  return report(s);
-}
-
-}  // namespace
-
 void add_retarget_commands(CLI::App& app, Action* action) {
   auto rt = std::make_shared<RetargetOptions>();
   CLI::App* cmd = app.add_subcommand(
