@@ -341,69 +341,120 @@ class BandedClip {
     g_.colwise() -= bs.h;
   }
 
+  int monotone_iterations = 0;  // of the last solve
+
   // w, state: the warm start (per-frame solution) in, the solution out. Returns the iterations;
   // `converged` false if the active set still moved after max_iterations (w then unchanged).
   int solve(Eigen::MatrixXd& w, State& state, bool& converged) {
     const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
     const double w_tol = 1e-9;
     Eigen::MatrixXd x(kf_, t_), grad(kf_, t_);
-    int best = std::numeric_limits<int>::max(), stall = 0, limit = std::numeric_limits<int>::max();
-    std::vector<std::pair<double, int64_t>> cand;
+    int best = std::numeric_limits<int>::max(), stall = 0;
     converged = false;
     int it = 0;
     for (; it < bs_.settings.max_iterations; ++it) {
       if (!face_solve(state, x)) return it + 1;
       gradient(x, grad);
-      cand.clear();
+      int n = 0;
       for (Eigen::Index t = 0; t < t_; ++t)
         for (int i = 0; i < kf_; ++i) {
-          const int8_t st = state(i, t);
-          const double d = bs_.op[0].H(i, i);
-          double v = 0;
+          int8_t& st = state(i, t);
           if (st) {
             const double mu = grad(i, t);
-            if (st < 0 ? mu < -grad_tol : mu > grad_tol) v = std::abs(mu);
+            if (st < 0 ? mu < -grad_tol : mu > grad_tol) st = 0, ++n;
           } else if (x(i, t) < bs_.lo(i) - w_tol) {
-            v = (bs_.lo(i) - x(i, t)) * d;
+            st = -1, ++n;
           } else if (x(i, t) > bs_.hi(i) + w_tol) {
-            v = (x(i, t) - bs_.hi(i)) * d;
+            st = 1, ++n;
           }
-          if (v > 0) cand.push_back({v, t * kf_ + i});
         }
-      const int n = static_cast<int>(cand.size());
       if (n == 0) {
         converged = true;
         break;
       }
-      // Safeguard against cycling: when the number of violations stops falling, move only the
-      // worst ones (halving the number each time), which makes the iteration ever more cautious.
+      // The primal-dual step can cycle when the clip Hessian is not an M-matrix (nearly
+      // collinear targets): once the number of violations stops falling, continue with the
+      // monotone method from the projection of this face solution.
       if (n < best) {
         best = n, stall = 0;
-      } else if (++stall >= 2) {
-        limit = std::max(1, std::min(limit, best) / 2), stall = 0;
-      }
-      if (n > limit) {
-        std::nth_element(cand.begin(), cand.begin() + limit, cand.end(),
-                         [](const auto& a, const auto& b) { return a.first > b.first; });
-        cand.resize(limit);
-      }
-      for (const auto& [v, idx] : cand) {
-        const Eigen::Index t = idx / kf_;
-        const int i = static_cast<int>(idx % kf_);
-        int8_t& st = state(i, t);
-        st = st ? 0 : x(i, t) < bs_.lo(i) ? -1 : 1;
+      } else if (++stall >= 1) {
+        clamp(x);
+        const int first = it + 1;
+        it = monotone(x, state, first, converged);
+        monotone_iterations = it + 1 - first;
+        break;
       }
     }
-    if (converged)
-      for (Eigen::Index t = 0; t < t_; ++t)
-        for (int i = 0; i < kf_; ++i)
-          w(i, t) = state(i, t) < 0   ? bs_.lo(i)
-                    : state(i, t) > 0 ? bs_.hi(i)
-                                      : std::clamp(x(i, t), bs_.lo(i), bs_.hi(i));
+    if (converged) {
+      clamp(x);
+      w = x;
+    }
     return it + 1;
   }
 
  private:
+  void clamp(Eigen::MatrixXd& x) const {
+    for (Eigen::Index t = 0; t < t_; ++t) x.col(t) = x.col(t).cwiseMax(bs_.lo).cwiseMin(bs_.hi);
+  }
+
+  // Half the clip objective (up to a constant) at x, given grad = Htilde x - g: x'(grad - g) / 2.
+  double objective(const Eigen::MatrixXd& x, const Eigen::MatrixXd& grad) const {
+    return 0.5 * (x.cwiseProduct(grad - g_)).sum();
+  }
+
+  // Projected Newton with exact face solves (after Bertsekas; cf. Moré & Toraldo): from a
+  // feasible x, hold the bounds whose gradient pushes outward, solve that face exactly, and
+  // search along the projection of the step with an Armijo test. Every step lowers the
+  // objective, so it cannot cycle; it ends with a face solution that is feasible and whose held
+  // bounds all have multipliers of the right sign (the KKT point). x: feasible in, the solution
+  // out. Returns the iteration count reached.
+  int monotone(Eigen::MatrixXd& x, State& state, int it, bool& converged) {
+    const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
+    const double w_tol = 1e-9;
+    Eigen::MatrixXd grad(kf_, t_), xf(kf_, t_), xa(kf_, t_), ga(kf_, t_);
+    gradient(x, grad);
+    double f = objective(x, grad);
+    for (; it < bs_.settings.max_iterations; ++it) {
+      for (Eigen::Index t = 0; t < t_; ++t)
+        for (int i = 0; i < kf_; ++i) {
+          const double v = x(i, t), g = grad(i, t);
+          state(i, t) = v <= bs_.lo(i) && g >= 0 ? -1 : v >= bs_.hi(i) && g <= 0 ? 1 : 0;
+        }
+      if (!face_solve(state, xf)) return it;
+      // KKT: the face solution is feasible and its held bounds have the right multipliers.
+      gradient(xf, ga);
+      bool kkt = true;
+      for (Eigen::Index t = 0; t < t_ && kkt; ++t)
+        for (int i = 0; i < kf_; ++i) {
+          const int8_t st = state(i, t);
+          if (st ? (st < 0 ? ga(i, t) < -grad_tol : ga(i, t) > grad_tol)
+                 : (xf(i, t) < bs_.lo(i) - w_tol || xf(i, t) > bs_.hi(i) + w_tol)) {
+            kkt = false;
+            break;
+          }
+        }
+      if (kkt) {
+        x = xf;
+        converged = true;
+        return it;
+      }
+      // Armijo along the projection arc; the step is a descent direction (see above) even where
+      // the projection cuts it, so halving ends.
+      double alpha = 1;
+      for (int k = 0; k < 40; ++k, alpha *= 0.5) {
+        xa = x + alpha * (xf - x);
+        clamp(xa);
+        gradient(xa, ga);
+        const double fa = objective(xa, ga);
+        if (fa <= f + 1e-4 * grad.cwiseProduct(xa - x).sum()) break;
+      }
+      x.swap(xa);
+      grad.swap(ga);
+      f = objective(x, grad);
+    }
+    return it;
+  }
+
   double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
   double bound(const State& state, int i, Eigen::Index t) const {
     return state(i, t) < 0 ? bs_.lo(i) : state(i, t) > 0 ? bs_.hi(i) : 0.0;
@@ -718,6 +769,7 @@ Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, E
       if (banded_first == (pass == 0)) {
         BandedClip banded(bs, fr);
         iterations += banded.solve(w, state, converged);
+        rep.monotone_iterations += banded.monotone_iterations;
       } else {
         BlendshapeSolveReport r;
         ClipSolver clip(bs, fr);

@@ -86,6 +86,7 @@ struct BlendshapeSolveReport {
   int active_bounds = 0;     // solved weights that ended at a bound
   int missing_markers = 0;   // marker samples treated as missing
   int windows = 0;           // windows the clip was solved in
+  int monotone_iterations = 0;  // s > 0: of these, iterations of the monotone fallback (see .cpp)
   double solve_seconds = 0;
 };
 
