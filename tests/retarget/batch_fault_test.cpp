@@ -79,7 +79,13 @@ TEST_P(BatchFault, KilledRunsResumeToTheSameBytes) {
       continue;
     }
     ::kill(pid, SIGKILL);
-    EXPECT_EQ(wait_exit(pid), -SIGKILL);
+    const int exit = wait_exit(pid);
+    if (exit == 0) {  // finished between the check above and the kill
+      ++completed;
+      force = true;
+      continue;
+    }
+    EXPECT_EQ(exit, -SIGKILL);
     ++kills;
     force = false;
     temps += static_cast<int>(temporaries(killed).size());
