@@ -89,6 +89,8 @@ target_link_libraries(rigcast_io PRIVATE TinyGLTF::TinyGLTF assimp::assimp OpenM
                       meshoptimizer::meshoptimizer)
 rigcast_module(pca pca rigcast::io TBB::tbb nlohmann_json::nlohmann_json)
 rigcast_module(retarget retarget rigcast::pca)
+# Batch outputs record the version that made them: a new rigcast redoes them (retarget/batch.cpp).
+target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")
 
 add_subdirectory(cli)
 add_subdirectory(blender)

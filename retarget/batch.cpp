@@ -293,6 +293,7 @@ Expected<BatchPlan> plan_batch(const BatchManifest& m) {
   const fs::path base = fs::absolute(m.file, ec).parent_path().lexically_normal();
   for (auto& out : plan.outputs) {
     json s = {{"batch", 1},
+              {"rigcast", RIGCAST_VERSION},  // the solvers' results may change between versions
               {"mode", m.mode == BatchOutputMode::kPerLine ? "per_line" : "per_character"},
               {"character", character_settings(m.characters[out.character], base)},
               {"lines", json::array()}};
@@ -556,7 +557,15 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
       if (r.status == "done") good.push_back(std::move(clips[i]));
       clips[i] = AnimationClip{};
     }
-    if (good.empty()) return;  // nothing solved: nothing to write
+    if (good.empty()) {
+      // Nothing solved: nothing to write, and an output left by an earlier run would pass for
+      // this run's result of the failed lines, so it goes (with its sidecar).
+      std::error_code ec;
+      fs::remove(sidecar_of(out.path), ec);
+      if (fs::remove(out.path, ec))
+        for (int i : out.items) items[i].error += " (the earlier " + out.path + " was removed)";
+      return;
+    }
     std::error_code ec;
     fs::remove(sidecar_of(out.path), ec);  // an output without its sidecar is redone
     Status s = write_animated_gltf(*chars[out.character].character, good, out.path);

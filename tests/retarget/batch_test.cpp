@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "batch_test_util.h"
@@ -198,6 +199,38 @@ TEST_P(Batch, OneBrokenLineAmongTwentyFailsAloneAndIsReported) {
     EXPECT_EQ(model.animations.size(), 19u);
     ASSERT_FALSE(run(a, 2, 1, 1, false, &sum).ok());
     EXPECT_EQ(sum.failed, 1);
+  }
+}
+
+// A line that worked once and then breaks (its take replaced by a broken file) must not leave
+// the earlier run's output behind, where it would pass for this run's result.
+TEST_P(Batch, AFailedLineLeavesNoEarlierOutputBehind) {
+  const std::string a = setup("a", 3, 1);
+  ASSERT_TRUE(run(a, 2).ok());
+  const std::string line1 = a + "/out/face_A/line_01.glb";
+  const bool per_line = GetParam() == "per_line";
+  if (per_line) {
+    ASSERT_TRUE(fs::exists(line1));
+  }
+  std::ofstream(a + "/takes/line_01.c3d", std::ios::trunc) << "not a C3D file";
+  BatchSummary sum;
+  Status s = run(a, 2, 1, 1, false, &sum);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(sum.failed, 1);
+  if (per_line) {
+    EXPECT_FALSE(fs::exists(line1));
+    EXPECT_FALSE(fs::exists(line1 + ".batch.json"));
+    EXPECT_NE(sum.items[1].error.find("line_01.glb was removed"), std::string::npos)
+        << sum.items[1].error;
+    EXPECT_TRUE(fs::exists(a + "/out/face_A/line_00.glb"));  // the good lines keep theirs
+    EXPECT_EQ(sum.skipped, 2);
+  } else {
+    // The character's file now holds the 2 good lines only.
+    tinygltf::TinyGLTF loader;
+    tinygltf::Model model;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &err, &warn, a + "/out/face_A.glb")) << err;
+    EXPECT_EQ(model.animations.size(), 2u);
   }
 }
 
