@@ -352,6 +352,14 @@ class BandedClip {
     int best = std::numeric_limits<int>::max(), stall = 0;
     converged = false;
     int it = 0;
+    if (bs_.settings.primal_dual_iterations == 0) {
+      x = w;
+      clamp(x);
+      it = monotone(x, state, 0, converged);
+      monotone_iterations = it + 1;
+      if (converged) w = x;
+      return it + 1;
+    }
     for (; it < bs_.settings.max_iterations; ++it) {
       if (!face_solve(state, x)) return it + 1;
       gradient(x, grad);
@@ -375,9 +383,8 @@ class BandedClip {
       // The primal-dual step can cycle when the clip Hessian is not an M-matrix (nearly
       // collinear targets): once the number of violations stops falling, continue with the
       // monotone method from the projection of this face solution.
-      if (n < best) {
-        best = n, stall = 0;
-      } else if (++stall >= 1) {
+      if (n < best) best = n, stall = 0;
+      if (++stall > 2 || it + 1 >= bs_.settings.primal_dual_iterations) {
         clamp(x);
         const int first = it + 1;
         it = monotone(x, state, first, converged);
@@ -656,6 +663,9 @@ Expected<BlendshapeSolver> blendshape_precomputation(const Eigen::MatrixXd& D,
     return InvalidInput("tolerance: expected a finite value > 0, found " + num(st.tolerance));
   if (st.max_iterations < 1)
     return InvalidInput("max_iterations: expected >= 1, found " + str(st.max_iterations));
+  if (st.primal_dual_iterations < 0)
+    return InvalidInput("primal_dual_iterations: expected >= 0, found " +
+                        str(st.primal_dual_iterations));
   for (auto [name, vec] : {std::pair{"lower_bounds", &st.lower_bounds},
                            {"upper_bounds", &st.upper_bounds},
                            {"fixed", &st.fixed}})

@@ -46,6 +46,10 @@ struct BlendshapeSolverSettings {
   // weights, divided by tau, fell below `tolerance`.
   double tolerance = 1e-11;
   int max_iterations = 50;  // active-set iterations over the clip (s > 0)
+  // s > 0, ill-conditioned rigs: primal-dual active-set iterations before the solve continues
+  // with the monotone projected Newton method (it also switches when the primal-dual step
+  // stalls). 0 = monotone from the start. Both end at the same KKT point; the default is fastest.
+  int primal_dual_iterations = 50;
   // Frames per window core for long clips (0 = automatic: max(4096, 8 x the overlap)). Each
   // window is solved with blendshape_window_overlap() frames of context on either side.
   int window = 0;

@@ -393,35 +393,41 @@ TEST(BlendshapeSolve, KktHoldsOnAnIllConditionedRigWithManyTargets) {
 // On nearly collinear targets the clip Hessian is no M-matrix and the primal-dual active-set
 // step can cycle (seen on the bundled Rocketbox character: one weight moving in and out of its
 // bound until the iteration cap, then a slower fallback). The solver then continues with a
-// monotone projected Newton method; its result must still satisfy the KKT conditions. The seeds
-// are ones whose primal-dual iteration stalls (the report says the monotone phase ran).
-TEST(BlendshapeSolve, KktHoldsWhenThePrimalDualStepCycles) {
+// monotone projected Newton method. Here that method runs alone (primal_dual_iterations = 0)
+// and after the primal-dual one: both must end at the KKT point, and at the same weights. (Whether
+// the primal-dual step stalls on a given rig depends on rounding; the output says.)
+TEST(BlendshapeSolve, MonotoneMethodReachesTheSameKktPoint) {
   const int targets = 60, frames = 300;
-  int cycled = 0;
   for (unsigned seed : {4u, 24u, 30u}) {
     const Rig rig = collinear_rig(33, targets, 20, seed);
     Eigen::MatrixXd y = motion(rig, smooth_weights(targets, frames, seed + 1, -3.0, 1.0));
     add_noise(y, 0.5, seed + 2);
     const double tau = tau_of(rig);
-    BlendshapeSolverSettings st;
-    st.l2 = 1e-3;
-    st.smoothing = 0.05;
-    BlendshapeSolver bs = precompute(rig, st);
-    BlendshapeSolveReport rep;
-    const Eigen::MatrixXd w = solve(bs, y, &rep);
-    int at_bounds = 0;
-    const double v =
-        kkt_violation(objective_gradient(rig, y, w, st.l2 * tau, 0, st.smoothing * tau), w, 0, 1,
-                      tau, &at_bounds);
-    std::cout << "seed " << seed << ": KKT violation " << v << ", " << at_bounds
-              << " at bounds, iterations " << rep.iterations << " (monotone "
-              << rep.monotone_iterations << ")\n";
-    EXPECT_LT(v, 1e-6);
-    EXPECT_TRUE(rep.converged);
-    EXPECT_LT(rep.iterations, 30);
-    cycled += rep.monotone_iterations > 0;
+    Eigen::MatrixXd w[2];
+    for (int pd : {50, 0}) {
+      BlendshapeSolverSettings st;
+      st.l2 = 1e-3;
+      st.smoothing = 0.05;
+      st.primal_dual_iterations = pd;
+      BlendshapeSolver bs = precompute(rig, st);
+      BlendshapeSolveReport rep;
+      w[pd == 0] = solve(bs, y, &rep);
+      int at_bounds = 0;
+      const double v =
+          kkt_violation(objective_gradient(rig, y, w[pd == 0], st.l2 * tau, 0, st.smoothing * tau),
+                        w[pd == 0], 0, 1, tau, &at_bounds);
+      std::cout << "seed " << seed << ", primal_dual_iterations " << pd << ": KKT violation " << v
+                << ", " << at_bounds << " at bounds, iterations " << rep.iterations << " (monotone "
+                << rep.monotone_iterations << ")\n";
+      EXPECT_LT(v, 1e-6);
+      EXPECT_TRUE(rep.converged);
+      EXPECT_LT(rep.iterations, 30);
+      if (pd == 0) {
+        EXPECT_EQ(rep.monotone_iterations, rep.iterations);
+      }
+    }
+    EXPECT_LT((w[0] - w[1]).cwiseAbs().maxCoeff(), 1e-8);
   }
-  EXPECT_GE(cycled, 1);  // the fallback was exercised
 }
 
 // Long clips are solved in overlapping windows; the result must be the whole-clip solution, on a
