@@ -137,9 +137,12 @@ Expected<Character> load_obj_folder_character(const std::string& dir, const std:
       neutral_path = cands[0];
     }
 
-    // The neutral: faces through OpenMesh, positions from the v lines.
+    // The neutral: faces through OpenMesh, positions from the v lines. The strict reader sees
+    // every face first: Debian's OpenMesh 9 is built with assertions, and a face such as
+    // `f /3/1` (no vertex index) aborts the process inside its OBJ reader (found by
+    // fuzz_obj_folder).
     ObjData base;
-    RIGCAST_RETURN_IF_ERROR(read_obj(neutral_path.string(), false, &base));
+    RIGCAST_RETURN_IF_ERROR(read_obj(neutral_path.string(), true, &base));
     const Eigen::Index v = static_cast<Eigen::Index>(base.v.size() / 3);
     if (v == 0) return InvalidInput(neutral_path.string() + ": expected vertices, found none");
     std::vector<int> tris;
@@ -156,10 +159,7 @@ Expected<Character> load_obj_folder_character(const std::string& dir, const std:
           for (auto fv : om.fv_range(f)) tris.push_back(fv.idx());
         }
       } else {
-        // OpenMesh changed the vertex set (or failed): fall back to the strict reader.
-        ObjData full;
-        RIGCAST_RETURN_IF_ERROR(read_obj(neutral_path.string(), true, &full));
-        tris = std::move(full.tris);
+        tris = std::move(base.tris);  // OpenMesh changed the vertex set (or failed)
       }
     }
 

@@ -57,8 +57,8 @@ echo "== fuzz smoke: ${fuzz_seconds} s per reader (build-fuzz/)"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
 cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv fuzz_gltf fuzz_votes \
-  fuzz_basis fuzz_map fuzz_params fuzz_manifest
-for name in c3d trc csv gltf votes basis map params manifest; do
+  fuzz_basis fuzz_map fuzz_params fuzz_manifest fuzz_obj_folder
+for name in c3d trc csv gltf votes basis map params manifest obj_folder; do
   work=build-fuzz/corpus-$name
   rm -rf "$work"; mkdir -p "$work"
   if ! build-fuzz/fuzz/fuzz_$name -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \

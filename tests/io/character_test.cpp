@@ -565,6 +565,24 @@ TEST(CharacterObjFolder, ShapesAndErrors) {
   EXPECT_FALSE(load_obj_folder_character(dir.path().string(), "missing.obj").ok());
 }
 
+// Found by fuzz_obj_folder: a neutral with the face `f /3/1` (no vertex index) reached OpenMesh's
+// OBJ reader, whose assertion aborted the process. The strict reader now rejects it first, with
+// the file and line. (The fuzzer packs a folder into one input; this one is a lone neutral.obj.)
+TEST(CharacterObjFolderRegression, FaceWithoutAVertexIndexIsAnError) {
+  const std::string crash = std::string(RIGCAST_SOURCE_DIR) +
+                            "/tests/io/regressions/fuzz_obj_folder_face_without_vertex_index.txt";
+  std::ifstream f(crash, std::ios::binary);
+  ASSERT_TRUE(f) << crash;
+  test::TempDir dir;
+  write_file(dir.file("neutral.obj"),
+             std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()));
+  auto c = load_obj_folder_character(dir.path().string());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("neutral.obj: line 9: expected a vertex index, found '/3/1'"),
+            std::string::npos)
+      << c.status().message();
+}
+
 // ---- conformance on the shared data
 // --------------------------------------------------------------
 
