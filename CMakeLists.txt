@@ -21,6 +21,8 @@ option(RIGCAST_FUZZ "Build libFuzzer targets (clang; address + undefined sanitiz
 option(RIGCAST_SANITIZE "Build everything with address + undefined sanitizers" OFF)
 set(RIGCAST_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Third-party conformance data (tests skip when absent)")
+set(RIGCAST_TOOLS_DIR "${PROJECT_BINARY_DIR}/tools" CACHE PATH
+    "Where the test suite finds node_modules/gltf-validator (scripts/bootstrap.sh installs it)")
 
 include(GNUInstallDirs)
 

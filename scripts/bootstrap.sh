@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One command for a fresh Debian 12 machine (as root): installs what is missing, builds, then
 #   demo  runs the demo on the bundled samples (writes out/demo/)
-#   test  runs the whole test suite: fuzz smoke (30 s per reader) and ctest
+#   test  runs the whole test suite: fuzz smoke (30 s per reader) and ctest, on a build with
+#         address + undefined sanitizers (build-san/)
 # Usage: bash scripts/bootstrap.sh demo|test
 set -euo pipefail
 mode=${1:-}
@@ -42,36 +43,48 @@ if [ "$mode" = test ]; then
 fi
 
 # ---- build ----
-echo "== building rigcast (build/)"
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release ${RIGCAST_CMAKE_ARGS:-} >/dev/null
-cmake --build build -j"$jobs"
-
 if [ "$mode" = demo ]; then
+  echo "== building rigcast (build/)"
+  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=OFF ${RIGCAST_CMAKE_ARGS:-} \
+    >/dev/null
+  cmake --build build -j"$jobs"
   bash samples/demo.sh build/cli/rigcast out/demo
   exit 0
 fi
 
+# The test suite runs on the release build (GCC -O2, as the demo's) with address + undefined
+# sanitizers on: every test is also a memory-safety and UB check. build-san/ stays apart from
+# the demo's build/.
+echo "== building rigcast with address + undefined sanitizers (build-san/)"
+cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=ON \
+      -DRIGCAST_TOOLS_DIR="$PWD/build/tools" ${RIGCAST_CMAKE_ARGS:-} >/dev/null
+cmake --build build-san -j"$jobs"
+
 # ---- fuzz smoke: every reader under libFuzzer with address + undefined sanitizers ----
 fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
-echo "== fuzz smoke: ${fuzz_seconds} s per reader (build-fuzz/)"
+echo "== fuzz smoke: ${fuzz_seconds} s per reader, $jobs at a time (build-fuzz/)"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
-cmake --build build-fuzz -j"$jobs" --target fuzz_c3d fuzz_trc fuzz_csv fuzz_gltf fuzz_votes \
-  fuzz_basis fuzz_map fuzz_params fuzz_manifest fuzz_obj_folder
-for name in c3d trc csv gltf votes basis map params manifest obj_folder; do
-  work=build-fuzz/corpus-$name
+fuzzers=(c3d trc csv gltf obj_folder votes basis map params manifest)
+cmake --build build-fuzz -j"$jobs" --target "${fuzzers[@]/#/fuzz_}"
+fuzz_one() {
+  local name=$1 work=build-fuzz/corpus-$1
   rm -rf "$work"; mkdir -p "$work"
-  if ! build-fuzz/fuzz/fuzz_$name -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \
-       -artifact_prefix=build-fuzz/crash-$name- "$work" fuzz/corpus/$name \
-       > build-fuzz/fuzz_$name.log 2>&1; then
-    tail -n 40 build-fuzz/fuzz_$name.log
+  if build-fuzz/fuzz/fuzz_"$name" -max_total_time="$fuzz_seconds" -timeout=10 -rss_limit_mb=2048 \
+       -artifact_prefix=build-fuzz/crash-"$name"- "$work" fuzz/corpus/"$name" \
+       > build-fuzz/fuzz_"$name".log 2>&1; then
+    echo "fuzz_$name: no finding; $(grep -Eo 'Done [0-9]+ runs' build-fuzz/fuzz_"$name".log | tail -1)"
+  else
+    tail -n 40 build-fuzz/fuzz_"$name".log
     echo "fuzz_$name: FINDING (see build-fuzz/fuzz_$name.log)" >&2
-    exit 1
+    return 1
   fi
-  echo "fuzz_$name: no finding; $(grep -Eo 'Done [0-9]+ runs' build-fuzz/fuzz_$name.log | tail -1)"
-done
+}
+export -f fuzz_one
+export fuzz_seconds
+printf '%s\n' "${fuzzers[@]}" | xargs -P "$jobs" -I{} bash -c 'fuzz_one "$1"' _ {}
 
 # ---- the test suite ----
-echo "== ctest"
-cd build
+echo "== ctest (build-san/)"
+cd build-san
 ctest --output-on-failure -j"$jobs"

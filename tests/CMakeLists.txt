@@ -16,7 +16,7 @@ foreach(module io pca retarget cli)
     RIGCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     RIGCAST_EXE="$<TARGET_FILE:rigcast>"
     RIGCAST_VERSION_STRING="${PROJECT_VERSION}"
-    RIGCAST_TOOLS_DIR="${PROJECT_BINARY_DIR}/tools")
+    RIGCAST_TOOLS_DIR="${RIGCAST_TOOLS_DIR}")
   if(module STREQUAL "retarget" OR module STREQUAL "io")
     target_link_libraries(rigcast_${module}_tests PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
   endif()
@@ -25,13 +25,29 @@ foreach(module io pca retarget cli)
                        PROPERTIES TIMEOUT 600)
 endforeach()
 
-# find_package(rigcast) from a program outside the tree, against a fresh install.
+# find_package(rigcast) from a program outside the tree, against a fresh install. A sanitized
+# rigcast needs a sanitized program.
+if(RIGCAST_SANITIZE)
+  set(consumer_flags "-fsanitize=address,undefined")
+endif()
 add_test(NAME install_and_consume
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                 "-DCONSUMER_FLAGS=${consumer_flags}"
                  -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 600)
+
+# With RIGCAST_SANITIZE, proof that the sanitizers are on: each canary must be reported.
+if(RIGCAST_SANITIZE)
+  add_executable(sanitizer_canary sanitizer_canary.cpp)
+  add_test(NAME sanitizer_reports_heap_overflow COMMAND sanitizer_canary heap)
+  set_tests_properties(sanitizer_reports_heap_overflow PROPERTIES
+                       PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
+  add_test(NAME sanitizer_reports_undefined_behaviour COMMAND sanitizer_canary ub)
+  set_tests_properties(sanitizer_reports_undefined_behaviour PROPERTIES
+                       PASS_REGULAR_EXPRESSION "runtime error: signed integer overflow")
+endif()
 
 # The house style is clang-format's (.clang-format, Google base): every C++ file must match it.
 find_program(CLANG_FORMAT clang-format)

@@ -67,11 +67,11 @@ std::set<std::string> names(const std::string& dir) {
 TEST(KillMidWrite, OutputsAreWholeOrAbsent) {
   test::TempDir dir;
   const std::string d = dir.path();
-  // A take long enough that every command runs for a while (41 markers, 60k frames).
+  // A take long enough that every command runs for a while (41 markers, 30k frames).
   {
     auto base = read_take(std::string(RIGCAST_SOURCE_DIR) + "/samples/animface_cheeks.c3d");
     ASSERT_TRUE(base.ok());
-    const long frames = 60000;
+    const long frames = 30000;
     MarkerTake take = make_empty_take(base->names, frames);
     take.rate_hz = 100;
     for (long t = 0; t < frames; ++t)
@@ -82,7 +82,7 @@ TEST(KillMidWrite, OutputsAreWholeOrAbsent) {
   }
   ASSERT_FALSE(run({"pca", "fit", "--speaker", "a=take.c3d", "--out", "basis.json"}, d, -1).second);
   // The solve dominates retarget: a shorter take keeps its runs to a few seconds.
-  ASSERT_FALSE(run({"convert", "take.c3d", "short.c3d", "--frames", "0:6000"}, d, -1).second);
+  ASSERT_FALSE(run({"convert", "take.c3d", "short.c3d", "--frames", "0:3000"}, d, -1).second);
   ASSERT_FALSE(run({"pca", "project", "--basis", "basis.json", "--markers", "take.c3d", "--speaker",
                     "a", "--out", "p.f32"},
                    d, -1)

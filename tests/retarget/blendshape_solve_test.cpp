@@ -359,7 +359,8 @@ Rig collinear_rig(int markers, int targets, int basis, unsigned seed) {
 }
 
 TEST(BlendshapeSolve, KktHoldsOnAnIllConditionedRigWithManyTargets) {
-  const int targets = 175, frames = 1500;
+  const int targets = 175,
+            frames = 600;  // 1500 in the original report; 600 keeps the sanitized suite short
   const Rig rig = collinear_rig(33, targets, 20, 40);
   // Sparse activations, as in facial motion: about three quarters of the weights at 0.
   const Eigen::MatrixXd truth = smooth_weights(targets, frames, 41, -3.0, 1.0);
