@@ -327,12 +327,24 @@ Expected<Character> load_assimp_character(const std::string& path) {
     std::string ext = std::filesystem::path(path).extension().string();
     if (!ext.empty()) ext = ext.substr(1);
     for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    Converter conv(scene, path);
-    return conv.run(ext.empty() ? "assimp" : ext);
+    return assimp_scene_character(*scene, path, ext.empty() ? "assimp" : ext);
   } catch (const std::bad_alloc&) {
     return Internal(path + ": out of memory while loading the file with Assimp");
   } catch (const std::exception& e) {
     return InvalidInput(path + ": Assimp: expected a readable 3D file, found: " + e.what());
+  }
+}
+
+Expected<Character> assimp_scene_character(const aiScene& scene, const std::string& path,
+                                           const std::string& format) {
+  if (!scene.mRootNode) return InvalidInput(path + ": expected a scene with a root node");
+  try {
+    Converter conv(&scene, path);
+    return conv.run(format);
+  } catch (const std::bad_alloc&) {
+    return Internal(path + ": out of memory while converting the Assimp scene");
+  } catch (const std::exception& e) {
+    return InvalidInput(path + ": expected a convertible Assimp scene, found: " + e.what());
   }
 }
 

@@ -24,8 +24,16 @@
 #include "rigcast/io/character.h"
 #include "rigcast/io/status.h"
 
+struct aiScene;
+
 namespace rigcast {
 
 Expected<Character> load_assimp_character(const std::string& path);
+
+// The conversion alone, for a scene Assimp returned (or a test built): its pointers and counts
+// must be consistent, as Assimp's are; its values (indices, vertex ids, names, numbers) are not
+// trusted. `path` names the source in messages; `format` becomes Character::format.
+Expected<Character> assimp_scene_character(const aiScene& scene, const std::string& path,
+                                           const std::string& format);
 
 }  // namespace rigcast

@@ -65,7 +65,7 @@ fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
 echo "== fuzz smoke: ${fuzz_seconds} s per reader, $jobs at a time (build-fuzz/)"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
-fuzzers=(c3d trc csv gltf obj_folder votes basis map params manifest)
+fuzzers=(c3d trc csv gltf obj_folder assimp_scene votes basis map params manifest)
 cmake --build build-fuzz -j"$jobs" --target "${fuzzers[@]/#/fuzz_}"
 fuzz_one() {
   local name=$1 work=build-fuzz/corpus-$1
