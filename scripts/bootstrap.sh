@@ -54,16 +54,18 @@ fi
 
 # The test suite runs on the release build (GCC -O2, as the demo's) with address + undefined
 # sanitizers on: every test is also a memory-safety and UB check. build-san/ stays apart from
-# the demo's build/.
+# the demo's build/, which also builds the benchmarks.
 echo "== building rigcast with address + undefined sanitizers (build-san/)"
-cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=ON \
+cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=ON -DRIGCAST_BUILD_BENCH=OFF \
       -DRIGCAST_TOOLS_DIR="$PWD/build/tools" ${RIGCAST_CMAKE_ARGS:-} >/dev/null
 cmake --build build-san -j"$jobs"
 
 # ---- fuzz smoke: every reader under libFuzzer with address + undefined sanitizers ----
 fuzz_seconds=${RIGCAST_FUZZ_SECONDS:-30}
 echo "== fuzz smoke: ${fuzz_seconds} s per reader, $jobs at a time (build-fuzz/)"
+# -O1 with line tables only: quicker to build than -O2 -g, and findings still get file:line.
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+      "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only -DNDEBUG" \
       -DRIGCAST_FUZZ=ON -DRIGCAST_BUILD_TESTS=OFF -DRIGCAST_BUILD_BENCH=OFF >/dev/null
 fuzzers=(c3d trc csv gltf obj_folder assimp_scene votes basis map params manifest)
 cmake --build build-fuzz -j"$jobs" --target "${fuzzers[@]/#/fuzz_}"

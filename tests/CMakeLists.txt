@@ -8,6 +8,12 @@ foreach(module io pca retarget cli)
     continue()
   endif()
   add_executable(rigcast_${module}_tests ${srcs})
+  if(RIGCAST_SANITIZE)
+    # The suite is there to check rigcast's code (libraries and CLI: -O2, address + undefined);
+    # the tests' own code is built at -O1 with address only, which keeps the sanitized build
+    # within the CI budget.
+    target_compile_options(rigcast_${module}_tests PRIVATE -O1 -fno-sanitize=undefined)
+  endif()
   target_include_directories(rigcast_${module}_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_link_libraries(rigcast_${module}_tests PRIVATE rigcast::retarget rigcast::pca rigcast::io
                         GTest::gtest_main nlohmann_json::nlohmann_json rigcast_warnings)
