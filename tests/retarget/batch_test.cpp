@@ -87,6 +87,18 @@ TEST(BatchShard, ParsesAndPartitions) {
   }
 }
 
+// The animations in a GLB, or -1 if tinygltf cannot read it.
+int animation_count(const std::string& glb) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  if (!loader.LoadBinaryFromFile(&model, &err, &warn, glb)) {
+    ADD_FAILURE() << glb << ": " << err;
+    return -1;
+  }
+  return static_cast<int>(model.animations.size());
+}
+
 class Batch : public ::testing::TestWithParam<std::string> {
  protected:
   // The manifest in a fresh copy of the inputs: each run gets its own output folder.
@@ -192,11 +204,7 @@ TEST_P(Batch, OneBrokenLineAmongTwentyFailsAloneAndIsReported) {
     EXPECT_FALSE(fs::exists(a + "/out/face_A/line_07.glb"));
   } else {
     // The character's file holds the 19 good lines; the next run retries the failed one.
-    tinygltf::TinyGLTF loader;
-    tinygltf::Model model;
-    std::string err, warn;
-    ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &err, &warn, a + "/out/face_A.glb")) << err;
-    EXPECT_EQ(model.animations.size(), 19u);
+    EXPECT_EQ(animation_count(a + "/out/face_A.glb"), 19);
     ASSERT_FALSE(run(a, 2, 1, 1, false, &sum).ok());
     EXPECT_EQ(sum.failed, 1);
   }
@@ -226,11 +234,7 @@ TEST_P(Batch, AFailedLineLeavesNoEarlierOutputBehind) {
     EXPECT_EQ(sum.skipped, 2);
   } else {
     // The character's file now holds the 2 good lines only.
-    tinygltf::TinyGLTF loader;
-    tinygltf::Model model;
-    std::string err, warn;
-    ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &err, &warn, a + "/out/face_A.glb")) << err;
-    EXPECT_EQ(model.animations.size(), 2u);
+    EXPECT_EQ(animation_count(a + "/out/face_A.glb"), 2);
   }
 }
 
