@@ -118,6 +118,27 @@ class ClipSolver {
     for (Eigen::MatrixXd* m : {&z_, &r_, &y_, &p_, &q_}) m->resize(kf_, t_);
   }
 
+  // The start of the clip solve: the unbounded smoothed clip, exact (one tridiagonal solve per
+  // mode, masks ignored), clamped to the bounds. w: Kf x T and its active set, out. On the
+  // benchmark rig this is as close to the solution as the per-frame bounded solutions (6 outer
+  // iterations instead of 8) and costs less than they do.
+  void warm_start(Eigen::MatrixXd& w,
+                  Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
+    act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
+    act_.clear();
+    r_ = gt_;
+    precondition();
+    w.noalias() = bs_.V * y_;
+    state.setZero(kf_, t_);
+    for (Eigen::Index t = 0; t < t_; ++t)
+      for (int i = 0; i < kf_; ++i) {
+        if (w(i, t) <= bs_.lo(i))
+          w(i, t) = bs_.lo(i), state(i, t) = -1;
+        else if (w(i, t) >= bs_.hi(i))
+          w(i, t) = bs_.hi(i), state(i, t) = 1;
+      }
+  }
+
   // w: Kf x T warm start, state: its active set; both out. Returns the outer iterations.
   int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
             BlendshapeSolveReport& rep) {
@@ -768,11 +789,22 @@ Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, E
   RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets.middleCols(first, n), fr));
   Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
   int iterations = 0;
-  RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, iterations));
-  if (bs.s > 0 && n > 1) {
-    // Well-conditioned H0: the eigenbasis-preconditioned CG is cheapest. Ill-conditioned (or
-    // should CG fail to settle): the exact banded face solves. Gauss-Seidel is the last resort.
-    const bool banded_first = bs.lambda.maxCoeff() > kBandedConditioning * bs.lambda.minCoeff();
+  const bool coupled = bs.s > 0 && n > 1;
+  // Well-conditioned H0: the eigenbasis-preconditioned CG is cheapest. Ill-conditioned (or
+  // should CG fail to settle): the exact banded face solves. Gauss-Seidel is the last resort.
+  const bool banded_first = bs.lambda.maxCoeff() > kBandedConditioning * bs.lambda.minCoeff();
+  if (coupled && !banded_first) {
+    // ClipSolver makes its own start (warm_start); only the frames' determinacy is checked.
+    if (bs.l2 == 0) {
+      BoundedLsqWorkspace ws(bs.solved_count(), 3 * bs.markers);
+      for (Eigen::Index t = 0; t < n; ++t)
+        if (!fr.of(t).empty() && !bounded_lsq_frame_determined(bs.op[0], fr.of(t), ws))
+          return singular_frame(bs, fr.first + t, fr.of(t).size());
+    }
+  } else {
+    RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, iterations));
+  }
+  if (coupled) {
     iterations = 0;
     bool converged = false;
     for (int pass = 0; pass < 2; ++pass) {
@@ -783,6 +815,7 @@ Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, E
       } else {
         BlendshapeSolveReport r;
         ClipSolver clip(bs, fr);
+        if (pass == 0) clip.warm_start(w, state);
         iterations += clip.solve(w, state, r);
         converged = r.converged;
         rep.inner_iterations += r.inner_iterations;

@@ -149,6 +149,16 @@ BoundedLsqWorkspace::BoundedLsqWorkspace(int k, int rows_) {
   fre.resize(k);
 }
 
+bool bounded_lsq_frame_determined(const BoundedLsqOperator& op,
+                                  std::span<const int> missing_markers, BoundedLsqWorkspace& ws) {
+  const int nj = 3 * static_cast<int>(missing_markers.size());
+  for (size_t m = 0; m < missing_markers.size(); ++m)
+    for (int c = 0; c < 3; ++c) ws.rows(3 * m + c) = 3 * missing_markers[m] + c;
+  for (int r = 0; r < nj; ++r)
+    for (int c = 0; c <= r; ++c) ws.S(r, c) = (r == c ? 1.0 : 0.0) - op.R(ws.rows(r), ws.rows(c));
+  return cholesky(ws.S, nj);
+}
+
 int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing_markers,
                       const double* lo, const double* hi, const double* w0, double* w,
                       int8_t* state, BoundedLsqWorkspace& ws) {

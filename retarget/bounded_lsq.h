@@ -56,4 +56,9 @@ int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing
                       const double* lo, const double* hi, const double* w0, double* w,
                       int8_t* state, BoundedLsqWorkspace& ws);
 
+// Whether the frame's masked Ht is positive definite, i.e. bounded_lsq_frame would not return -1
+// for these missing markers (a 3m x 3m Cholesky).
+bool bounded_lsq_frame_determined(const BoundedLsqOperator& op,
+                                  std::span<const int> missing_markers, BoundedLsqWorkspace& ws);
+
 }  // namespace rigcast

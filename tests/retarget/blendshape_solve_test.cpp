@@ -552,8 +552,15 @@ TEST(BlendshapeSolve, ErrorsNameTheFieldAndTheExpectation) {
   ym.block(0, 6, 3 * 20, 1).setConstant(NAN);  // 13 markers left: 39 rows for 52 targets
   EXPECT_NE(message(blendshape_solve(bs, ym, w, nullptr)).find("targets: frame 6: with 20 of 33"),
             std::string::npos);
+  BlendshapeSolverSettings smoothed;  // the clip solve checks each frame on its own path
+  smoothed.smoothing = 0.5;
+  EXPECT_NE(message(blendshape_solve(precompute(rig, smoothed), ym, w, nullptr))
+                .find("targets: frame 6: with 20 of 33"),
+            std::string::npos);
   BlendshapeSolverSettings ridge;
   ridge.l2 = 0.01;
+  EXPECT_EQ(message(blendshape_solve(precompute(rig, ridge), ym, w, nullptr)), "ok");
+  ridge.smoothing = 0.5;
   EXPECT_EQ(message(blendshape_solve(precompute(rig, ridge), ym, w, nullptr)), "ok");
 }
 
