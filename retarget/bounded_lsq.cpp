@@ -151,6 +151,7 @@ BoundedLsqWorkspace::BoundedLsqWorkspace(int k, int rows_) {
 
 bool bounded_lsq_frame_determined(const BoundedLsqOperator& op,
                                   std::span<const int> missing_markers, BoundedLsqWorkspace& ws) {
+  // I - R_JJ is SPD exactly when Ht is; its pivots measure how much of H the mask removes.
   const int nj = 3 * static_cast<int>(missing_markers.size());
   for (size_t m = 0; m < missing_markers.size(); ++m)
     for (int c = 0; c < 3; ++c) ws.rows(3 * m + c) = 3 * missing_markers[m] + c;
@@ -170,15 +171,11 @@ int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing
   const int nj = 3 * static_cast<int>(missing_markers.size());
   ws.wu = w0v;
   if (nj) {
-    for (size_t m = 0; m < missing_markers.size(); ++m)
-      for (int c = 0; c < 3; ++c) ws.rows(3 * m + c) = 3 * missing_markers[m] + c;
+    if (!bounded_lsq_frame_determined(op, missing_markers, ws)) return -1;  // factors ws.S
     for (int r = 0; r < nj; ++r) {
       ws.QJ.col(r) = op.Q.col(ws.rows(r));
-      for (int c = 0; c <= r; ++c) ws.S(r, c) = (r == c ? 1.0 : 0.0) - op.R(ws.rows(r), ws.rows(c));
       ws.t(r) = op.Dt.col(ws.rows(r)).dot(w0v);
     }
-    // I - R_JJ is SPD exactly when Ht is; its pivots measure how much of H the mask removes.
-    if (!cholesky(ws.S, nj)) return -1;
     cholesky_solve(ws.S, nj, ws.t.data());
     ws.wu.noalias() += ws.QJ.leftCols(nj) * ws.t.head(nj);
   }

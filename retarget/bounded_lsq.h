@@ -57,7 +57,8 @@ int bounded_lsq_frame(const BoundedLsqOperator& op, std::span<const int> missing
                       int8_t* state, BoundedLsqWorkspace& ws);
 
 // Whether the frame's masked Ht is positive definite, i.e. bounded_lsq_frame would not return -1
-// for these missing markers (a 3m x 3m Cholesky).
+// for these missing markers (a 3m x 3m Cholesky; bounded_lsq_frame itself starts with it). On
+// return ws.rows holds the missing rows and ws.S the factor of I - R[J, J].
 bool bounded_lsq_frame_determined(const BoundedLsqOperator& op,
                                   std::span<const int> missing_markers, BoundedLsqWorkspace& ws);
 
