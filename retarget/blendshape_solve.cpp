@@ -119,9 +119,9 @@ class ClipSolver {
   }
 
   // The start of the clip solve: the unbounded smoothed clip, exact (one tridiagonal solve per
-  // mode, masks ignored), clamped to the bounds. w: Kf x T and its active set, out. On the
-  // benchmark rig this is as close to the solution as the per-frame bounded solutions (6 outer
-  // iterations instead of 8) and costs less than they do.
+  // mode, masks ignored), clamped to the bounds. w: Kf x T and its active set, out. On
+  // bench_blendshape_solve's rig it is closer to the solution than the per-frame bounded
+  // solutions (at most 7 outer iterations per window instead of 8) and costs less than they do.
   void warm_start(Eigen::MatrixXd& w,
                   Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
     act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
