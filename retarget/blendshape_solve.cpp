@@ -10,6 +10,8 @@
 #include <span>
 #include <string>
 
+#include "rigcast/retarget/spd_sweep.h"
+
 namespace rigcast {
 namespace {
 
@@ -488,6 +490,33 @@ class BandedClip {
     return state(i, t) < 0 ? bs_.lo(i) : state(i, t) > 0 ? bs_.hi(i) : 0.0;
   }
 
+  // gradient() for an x that is mostly zero (a face's bound part with bounds at 0): only the
+  // nonzero entries' columns of H are added, instead of the dense Kf x Kf x T product.
+  void sparse_gradient(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) {
+    out = -g_;
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      nz_.clear();
+      for (int i = 0; i < kf_; ++i)
+        if (x(i, t) != 0) nz_.push_back(i);
+      if (nz_.empty()) continue;
+      const double c = s_ * coupling(t);
+      for (int i : nz_) {
+        const double b = x(i, t);
+        out.col(t) += b * bs_.op[0].H.col(i);
+        out(i, t) += c * b;
+        if (t > 0) out(i, t - 1) -= s_ * b;
+        if (t + 1 < t_) out(i, t + 1) -= s_ * b;
+      }
+      for (int m : fr_.of(t))
+        for (int k = 0; k < 3; ++k) {
+          const auto u = bs_.op[0].Dt.col(3 * m + k);
+          double ux = 0;
+          for (int i : nz_) ux += u(i) * x(i, t);
+          out.col(t) -= ux * u;
+        }
+    }
+  }
+
   // out = Htilde x - g (half the objective's gradient), all frames.
   void gradient(const Eigen::MatrixXd& x, Eigen::MatrixXd& out) const {
     out.noalias() = bs_.op[0].H * x;
@@ -512,11 +541,26 @@ class BandedClip {
     // x := the bound part; rhs = -(gradient at the bound part), restricted to F_t below.
     for (Eigen::Index t = 0; t < t_; ++t)
       for (int i = 0; i < kf_; ++i) x(i, t) = bound(state, i, t);
-    gradient(x, rhs_);
-    free_off_.assign(t_ + 1, 0);
-    free_.clear();
-    l_off_.assign(t_ + 1, 0);
-    for (Eigen::Index t = 0; t < t_; ++t) {
+    sparse_gradient(x, rhs_);
+    // Frames before the first one whose state changed since the last solve, less one (its
+    // right-hand side sees the neighbour's bounds), keep their forward elimination: it depends
+    // on earlier frames only. Late active-set iterations move a few bounds.
+    Eigen::Index t0 = 0;
+    if (have_prev_) {
+      t0 = t_;
+      for (Eigen::Index t = 0; t < t_; ++t)
+        if (state.col(t) != prev_state_.col(t)) {
+          t0 = std::max<Eigen::Index>(0, t - 1);
+          break;
+        }
+    }
+    have_prev_ = false;
+    free_off_.resize(t_ + 1);
+    l_off_.resize(t_ + 1);
+    free_off_[0] = 0;
+    l_off_[0] = 0;
+    free_.resize(free_off_[t0]);
+    for (Eigen::Index t = t0; t < t_; ++t) {
       for (int i = 0; i < kf_; ++i)
         if (!state(i, t)) free_.push_back(i);
       free_off_[t + 1] = static_cast<int>(free_.size());
@@ -525,20 +569,22 @@ class BandedClip {
     }
     l_.resize(static_cast<size_t>(l_off_[t_]));
     u_.resize(free_.size());
+    y_.resize(kf_);
+    sweep_col_.resize(2 * static_cast<size_t>(kf_));
     std::vector<int> cp, cc;  // positions of the targets free in t-1 and t, in F_{t-1} and F_t
-    Eigen::MatrixXd z, gz;
-    Eigen::VectorXd zu;
-    for (Eigen::Index t = 0; t < t_; ++t) {
+    for (Eigen::Index t = t0; t < t_; ++t) {
       const int* ft = free_.data() + free_off_[t];
       const int f = free_off_[t + 1] - free_off_[t];
       if (f == 0) continue;
+      // N_t = -S_t^-1 (lower triangle) and v_t = S_t^-1 y_t, where S_t is the Schur complement of
+      // frame t's block and y_t its eliminated right-hand side.
       Eigen::Map<Eigen::MatrixXd> S(l_.data() + l_off_[t], f, f);
-      Eigen::Map<Eigen::VectorXd> u(u_.data() + free_off_[t], f);
+      Eigen::Map<Eigen::VectorXd> y(y_.data(), f);
       const double diag = s_ * coupling(t);
       for (int j = 0; j < f; ++j) {
         for (int l = j; l < f; ++l) S(l, j) = H(ft[l], ft[j]);
         S(j, j) += diag;
-        u(j) = -rhs_(ft[j], t);
+        y(j) = -rhs_(ft[j], t);
       }
       const auto miss = fr_.of(t);
       if (!miss.empty()) {
@@ -561,54 +607,40 @@ class BandedClip {
           else
             ++b;
         }
+        // S_t = A_t - s^2 P' S_{t-1}^-1 P and y_t = d_t + s P' v_{t-1} (P: the common targets).
+        Eigen::Map<const Eigen::MatrixXd> Np(l_.data() + l_off_[t - 1], fp, fp);
+        const double* vp = u_.data() + free_off_[t - 1];
+        const double s2 = s_ * s_;
         const int nc = static_cast<int>(cp.size());
-        if (nc) {
-          Eigen::Map<const Eigen::MatrixXd> Lp(l_.data() + l_off_[t - 1], fp, fp);
-          Eigen::Map<const Eigen::VectorXd> up(u_.data() + free_off_[t - 1], fp);
-          // Z = L_{t-1}^-1 E (E: the common targets' unit columns): P' S_{t-1}^-1 P = Z'Z.
-          // Column c is zero above row cp[c] and so is its solution: solve in column groups on
-          // the trailing triangle only (a third of the flops of one full solve).
-          z.setZero(fp, nc);
-          for (int c = 0; c < nc; ++c) z(cp[c], c) = 1.0;
-          for (int c0 = 0; c0 < nc; c0 += 16) {
-            const int c1 = std::min(nc, c0 + 16), r0 = cp[c0];
-            Lp.bottomRightCorner(fp - r0, fp - r0)
-                .triangularView<Eigen::Lower>()
-                .solveInPlace(z.block(r0, c0, fp - r0, c1 - c0));
-          }
-          gz.setZero(nc, nc);
-          gz.selfadjointView<Eigen::Lower>().rankUpdate(z.transpose(), s_ * s_);
-          zu.noalias() = z.transpose() * up;
-          for (int c = 0; c < nc; ++c) {
-            for (int e = c; e < nc; ++e) {
-              const int r0 = std::max(cc[c], cc[e]), c0 = std::min(cc[c], cc[e]);
-              S(r0, c0) -= gz(e, c);
-            }
-            u(cc[c]) += s_ * zu(c);
-          }
+        for (int c = 0; c < nc; ++c) {
+          const double* np = Np.data() + static_cast<size_t>(cp[c]) * fp;
+          double* sc = &S(0, cc[c]);
+          for (int e = c; e < nc; ++e) sc[cc[e]] += s2 * np[cp[e]];
+          y(cc[c]) += s_ * vp[cp[c]];
         }
       }
-      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Lower> llt(S);
-      if (llt.info() != Eigen::Success) return false;
-      S.triangularView<Eigen::Lower>().solveInPlace(u);  // u = L^-1 d
+      if (!spd_sweep(S.data(), f, sweep_col_.data())) return false;
+      Eigen::Map<Eigen::VectorXd>(u_.data() + free_off_[t], f).noalias() =
+          -(S.selfadjointView<Eigen::Lower>() * y);
     }
-    // Back substitution: x_t = L_t^-T (u_t + s L_t^-1 P x_{t+1}).
-    Eigen::VectorXd v;
+    // Back substitution: x_t = S_t^-1 (y_t + s P x_{t+1}) = v_t - s N_t P x_{t+1}.
     for (Eigen::Index t = t_ - 1; t >= 0; --t) {
       const int* ft = free_.data() + free_off_[t];
       const int f = free_off_[t + 1] - free_off_[t];
       if (f == 0) continue;
-      Eigen::Map<const Eigen::MatrixXd> L(l_.data() + l_off_[t], f, f);
-      v = Eigen::Map<const Eigen::VectorXd>(u_.data() + free_off_[t], f);
+      Eigen::Map<const Eigen::MatrixXd> N(l_.data() + l_off_[t], f, f);
+      Eigen::Map<const Eigen::VectorXd> v(u_.data() + free_off_[t], f);
+      Eigen::Map<Eigen::VectorXd> xt(y_.data(), f);
+      xt = v;
       if (t + 1 < t_) {
-        Eigen::VectorXd e(f);
+        Eigen::Map<Eigen::VectorXd> e(sweep_col_.data(), f);
         for (int j = 0; j < f; ++j) e(j) = state(ft[j], t + 1) ? 0.0 : x(ft[j], t + 1);
-        L.triangularView<Eigen::Lower>().solveInPlace(e);
-        v += s_ * e;
+        xt.noalias() -= s_ * (N.selfadjointView<Eigen::Lower>() * e);
       }
-      L.transpose().triangularView<Eigen::Upper>().solveInPlace(v);
-      for (int j = 0; j < f; ++j) x(ft[j], t) = v(j);
+      for (int j = 0; j < f; ++j) x(ft[j], t) = xt(j);
     }
+    prev_state_ = state;
+    have_prev_ = true;
     return true;
   }
 
@@ -620,7 +652,10 @@ class BandedClip {
   Eigen::MatrixXd g_, rhs_, uf_;
   std::vector<int> free_, free_off_;
   std::vector<int64_t> l_off_;
-  std::vector<double> l_, u_;
+  std::vector<double> l_, u_, y_, sweep_col_;
+  std::vector<int> nz_;
+  State prev_state_;  // of the last successful face solve, whose elimination l_, u_ hold
+  bool have_prev_ = false;
 };
 
 // Projected block Gauss-Seidel over frames (exact per-frame minimisation): monotone and globally
