@@ -94,10 +94,11 @@ rigcast_module(retarget retarget rigcast::pca)
 # Batch outputs record the version that made them: a new rigcast redoes them (retarget/batch.cpp).
 target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")
 # GCC's -O2 vectorises only loops whose trip count is a known multiple of the vector width; the
-# sweep's short loops of run-time length need the dynamic cost model (1.4x on the Rocketbox
-# batch). It reorders no floating-point arithmetic (that would take -ffast-math).
+# small dense kernels' short loops of run-time length need the dynamic cost model (the sweep ran
+# 1.4x faster on the Rocketbox batch). It reorders no floating-point arithmetic (that would take
+# -ffast-math).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(retarget/spd_sweep.cpp PROPERTIES
+  set_source_files_properties(retarget/spd_sweep.cpp retarget/bounded_lsq.cpp PROPERTIES
                               COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 endif()
 

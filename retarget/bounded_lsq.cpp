@@ -7,40 +7,68 @@ namespace rigcast {
 namespace {
 
 // In-place lower Cholesky of the leading n x n block of a (no allocation, small n). False when a
-// pivot is not clearly positive (relative to the diagonal it started from).
+// pivot is not clearly positive (relative to the diagonal it started from). Left-looking by
+// columns, so that every inner loop runs down a contiguous column (and vectorises).
 bool cholesky(Eigen::MatrixXd& a, int n) {
+  const Eigen::Index lda = a.outerStride();
+  double* base = a.data();
   for (int j = 0; j < n; ++j) {
-    double d = a(j, j);
-    const double d0 = d;
-    for (int k = 0; k < j; ++k) d -= a(j, k) * a(j, k);
+    double* __restrict cj = base + j * lda;
+    const double d0 = cj[j];
+    for (int k = 0; k < j; ++k) {
+      const double* __restrict ck = base + k * lda;
+      const double l = ck[j];
+      for (int i = j; i < n; ++i) cj[i] -= l * ck[i];
+    }
+    double d = cj[j];
     if (!(d > 1e-13 * std::abs(d0)) || !(d > 0)) return false;
     d = std::sqrt(d);
-    a(j, j) = d;
-    for (int i = j + 1; i < n; ++i) {
-      double v = a(i, j);
-      for (int k = 0; k < j; ++k) v -= a(i, k) * a(j, k);
-      a(i, j) = v / d;
-    }
+    cj[j] = d;
+    const double inv = 1 / d;
+    for (int i = j + 1; i < n; ++i) cj[i] *= inv;
   }
   return true;
 }
 
-// Solves (L L') x = b for the leading n x n factor; x holds b on entry. stride between entries.
-void cholesky_solve(const Eigen::MatrixXd& l, int n, double* x, Eigen::Index stride = 1) {
-  for (int i = 0; i < n; ++i) {
-    double v = x[i * stride];
-    for (int k = 0; k < i; ++k) v -= l(i, k) * x[k * stride];
-    x[i * stride] = v / l(i, i);
+// Solves (L L') x = b for the leading n x n factor; x holds b on entry.
+void cholesky_solve(const Eigen::MatrixXd& l, int n, double* __restrict x) {
+  const Eigen::Index lda = l.outerStride();
+  const double* base = l.data();
+  for (int k = 0; k < n; ++k) {  // L y = b, by columns
+    const double* __restrict ck = base + k * lda;
+    const double v = x[k] / ck[k];
+    x[k] = v;
+    for (int i = k + 1; i < n; ++i) x[i] -= v * ck[i];
   }
-  for (int i = n - 1; i >= 0; --i) {
-    double v = x[i * stride];
-    for (int k = i + 1; k < n; ++k) v -= l(k, i) * x[k * stride];
-    x[i * stride] = v / l(i, i);
+  for (int i = n - 1; i >= 0; --i) {  // L' x = y: row i of L' is column i of L
+    const double* __restrict ci = base + i * lda;
+    double v = x[i];
+    for (int k = i + 1; k < n; ++k) v -= ci[k] * x[k];
+    x[i] = v / ci[i];
   }
 }
 
 double bound_value(int8_t s, int i, const double* lo, const double* hi) {
   return s < 0 ? lo[i] : hi[i];
+}
+
+// Whether ws already holds the factorisation of this face (form 0: over the active set, 1: over
+// the free set; `set`: its n indices); if not, records that the caller is about to make it.
+// Faces of frames with missing markers (nj > 0) are never reused.
+bool reuse_factor(const BoundedLsqOperator& op, int nj, int form, const Eigen::VectorXi& set, int n,
+                  BoundedLsqWorkspace& ws) {
+  if (nj == 0 && ws.factored_op == &op && ws.factored_form == form && ws.factored_size == n &&
+      ws.factored_set.head(n) == set.head(n))
+    return true;
+  if (nj) {
+    ws.factored_op = nullptr;
+    return false;
+  }
+  ws.factored_op = &op;
+  ws.factored_form = form;
+  ws.factored_size = n;
+  ws.factored_set.head(n) = set.head(n);
+  return false;
 }
 
 // Minimiser on the face {w_i = bound for state_i != 0}: fills ws.wf (K) and ws.mu (gradient of
@@ -56,20 +84,22 @@ void face_solve(const BoundedLsqOperator& op, int nj, const double* lo, const do
   }
   if (a <= f) {
     // Multiplier form: w = wu + Pt[:, A] mu with Pt[A, A] mu = b_A - wu_A, Pt = Ht^-1.
-    for (int j = 0; j < a; ++j) ws.PA.col(j) = op.P.col(ws.act(j));
-    if (nj) {
-      for (int j = 0; j < a; ++j) {
-        for (int r = 0; r < nj; ++r) ws.X(r, j) = ws.QJ(ws.act(j), r);
-        cholesky_solve(ws.S, nj, &ws.X(0, j));
+    if (!reuse_factor(op, nj, 0, ws.act, a, ws)) {
+      for (int j = 0; j < a; ++j) ws.PA.col(j) = op.P.col(ws.act(j));
+      if (nj) {
+        for (int j = 0; j < a; ++j) {
+          for (int r = 0; r < nj; ++r) ws.X(r, j) = ws.QJ(ws.act(j), r);
+          cholesky_solve(ws.S, nj, &ws.X(0, j));
+        }
+        ws.PA.leftCols(a).noalias() += ws.QJ.leftCols(nj) * ws.X.topLeftCorner(nj, a);
       }
-      ws.PA.leftCols(a).noalias() += ws.QJ.leftCols(nj) * ws.X.topLeftCorner(nj, a);
+      for (int j = 0; j < a; ++j)
+        for (int l = 0; l <= j; ++l) ws.PAA(j, l) = ws.PA(ws.act(j), l);
+      // Pt[A, A] is a principal block of an SPD matrix: positive definite.
+      if (!cholesky(ws.PAA, a)) ws.factored_op = nullptr;
     }
-    for (int j = 0; j < a; ++j) {
-      for (int l = 0; l <= j; ++l) ws.PAA(j, l) = ws.PA(ws.act(j), l);
+    for (int j = 0; j < a; ++j)
       ws.mu(j) = bound_value(state[ws.act(j)], ws.act(j), lo, hi) - ws.wu(ws.act(j));
-    }
-    // Pt[A, A] is a principal block of an SPD matrix: positive definite.
-    cholesky(ws.PAA, a);
     cholesky_solve(ws.PAA, a, ws.mu.data());
     ws.wf = ws.wu;
     ws.wf.noalias() += ws.PA.leftCols(a) * ws.mu.head(a);
@@ -94,16 +124,20 @@ void face_solve(const BoundedLsqOperator& op, int nj, const double* lo, const do
     for (int l = 0; l < a; ++l) v -= op.H(i, ws.act(l)) * ws.wf(ws.act(l));
     for (int r = 0; r < nj; ++r) v += op.Dt(i, ws.rows(r)) * ws.t(r);
     ws.rhs(j) = v;
-    for (int l = 0; l <= j; ++l) ws.HFF(j, l) = op.H(i, ws.fre(l));
   }
-  if (nj) {
-    for (int r = 0; r < nj; ++r)
-      for (int j = 0; j < f; ++j) ws.UF(r, j) = op.Dt(ws.fre(j), ws.rows(r));
-    // Lower triangle only, by hand: a product into a triangular view may need a temporary.
+  if (!reuse_factor(op, nj, 1, ws.fre, f, ws)) {
     for (int j = 0; j < f; ++j)
-      for (int l = 0; l <= j; ++l) ws.HFF(j, l) -= ws.UF.col(j).head(nj).dot(ws.UF.col(l).head(nj));
+      for (int l = 0; l <= j; ++l) ws.HFF(j, l) = op.H(ws.fre(j), ws.fre(l));
+    if (nj) {
+      for (int r = 0; r < nj; ++r)
+        for (int j = 0; j < f; ++j) ws.UF(r, j) = op.Dt(ws.fre(j), ws.rows(r));
+      // Lower triangle only, by hand: a product into a triangular view may need a temporary.
+      for (int j = 0; j < f; ++j)
+        for (int l = 0; l <= j; ++l)
+          ws.HFF(j, l) -= ws.UF.col(j).head(nj).dot(ws.UF.col(l).head(nj));
+    }
+    if (!cholesky(ws.HFF, f)) ws.factored_op = nullptr;  // a principal block of the SPD Ht
   }
-  cholesky(ws.HFF, f);  // a principal block of the SPD Ht
   cholesky_solve(ws.HFF, f, ws.rhs.data());
   for (int j = 0; j < f; ++j) ws.wf(ws.fre(j)) = ws.rhs(j);
   for (int r = 0; r < nj; ++r) {
@@ -147,6 +181,7 @@ BoundedLsqWorkspace::BoundedLsqWorkspace(int k, int rows_) {
   t.resize(rows_);
   act.resize(k);
   fre.resize(k);
+  factored_set.resize(k);
 }
 
 bool bounded_lsq_frame_determined(const BoundedLsqOperator& op,

@@ -44,6 +44,15 @@ struct BoundedLsqWorkspace {
   Eigen::VectorXd wu, wf, x, g, mu, rhs, t;  // vectors of length K (or 3N for t)
   Eigen::VectorXi act, fre;                  // working set / free set indices
   bool have_g = false;
+  // The factorisation in PAA or HFF is that of this operator's face (form 0: PAA over the active
+  // set, 1: HFF over the free set) with no marker missing; consecutive frames of a clip mostly
+  // start on the face the previous one ended on, and then reuse it. The operator is recognised
+  // by its address: after changing an operator in place, call forget() before reusing ws.
+  void forget() { factored_op = nullptr; }
+  const BoundedLsqOperator* factored_op = nullptr;
+  int factored_form = -1;
+  Eigen::VectorXi factored_set;
+  int factored_size = -1;
 };
 
 // Solves one frame. w0 = P g: the minimiser with neither bounds nor mask (so g = H w0; the linear
