@@ -98,8 +98,15 @@ target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_V
 # 1.4x faster on the Rocketbox batch). It reorders no floating-point arithmetic (that would take
 # -ffast-math).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(retarget/spd_sweep.cpp retarget/bounded_lsq.cpp PROPERTIES
+  set_source_files_properties(retarget/spd_sweep.cpp retarget/spd_sweep_avx2.cpp
+                              retarget/bounded_lsq.cpp PROPERTIES
                               COMPILE_OPTIONS "-fvect-cost-model=dynamic")
+endif()
+# The sweep (the banded clip solve's kernel) has a second build for AVX2, chosen at run time
+# (retarget/spd_sweep.cpp): bitwise the same results, 4-wide loops.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_property(SOURCE retarget/spd_sweep_avx2.cpp APPEND PROPERTY COMPILE_OPTIONS "-mavx2")
+  target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_SPD_SWEEP_AVX2=1)
 endif()
 
 add_subdirectory(cli)

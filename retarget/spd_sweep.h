@@ -15,4 +15,11 @@ namespace rigcast {
 // positive definite, or holds NaN); a is then partly overwritten. n >= 0.
 bool spd_sweep(double* a, int n, double* scratch);
 
+// The builds spd_sweep chooses from (exposed for tests): the portable one (SSE2 on x86-64), and
+// one for AVX2 on x86-64 with GCC or Clang. spd_sweep_avx2_available(): whether that build exists
+// and this CPU runs it (if not, spd_sweep_avx2 is the portable build).
+bool spd_sweep_portable(double* a, int n, double* scratch);
+bool spd_sweep_avx2(double* a, int n, double* scratch);
+bool spd_sweep_avx2_available();
+
 }  // namespace rigcast

@@ -94,5 +94,19 @@ TEST(SpdSweep, RefusesMatricesThatAreNotPositiveDefinite) {
   EXPECT_TRUE(spd_sweep(nullptr, 0, scratch.data()));
 }
 
+TEST(SpdSweep, Avx2BuildGivesBitwiseThePortableResult) {
+  if (!spd_sweep_avx2_available()) GTEST_SKIP() << "no AVX2 build of the sweep, or no AVX2 here";
+  for (int n : {1, 2, 5, 8, 31, 67}) {
+    const Eigen::MatrixXd a = random_spd(n, 1e4, 20u + n);
+    Eigen::MatrixXd p = a, v = a;
+    std::vector<double> scratch(2 * static_cast<size_t>(n));
+    ASSERT_TRUE(spd_sweep_portable(p.data(), n, scratch.data()));
+    ASSERT_TRUE(spd_sweep_avx2(v.data(), n, scratch.data()));
+    for (int j = 0; j < n; ++j)
+      for (int i = j; i < n; ++i)
+        ASSERT_EQ(p(i, j), v(i, j)) << "n = " << n << ", entry " << i << ", " << j;
+  }
+}
+
 }  // namespace
 }  // namespace rigcast
