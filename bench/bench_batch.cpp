@@ -4,10 +4,13 @@
 // 3 s windows of the bundled cheeks take instead. Each run is a forked child, so its wall time and
 // peak RSS are its own. Prints seconds, the speed-up and peak memory; asserts nothing. Run:
 // build/bench/bench_batch [lines] [synthetic|rocketbox] [2only|both] [rounds]
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,11 +18,14 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "bench_util.h"
 #include "rigcast/io/marker_take.h"
 #include "rigcast/io/take_io.h"
 #include "rigcast/retarget/batch.h"
+#include "rigcast/retarget/spd_sweep.h"
 
 namespace fs = std::filesystem;
 using namespace rigcast;
@@ -63,6 +69,42 @@ void write_obj(const std::string& path, const Eigen::Matrix3Xd& v) {
       const int a = i * kGrid + j + 1, b = a + 1, c = a + kGrid, d = c + 1;
       f << "f " << a << " " << c << " " << b << "\nf " << b << " " << c << " " << d << "\n";
     }
+}
+
+// Each CPU's speed right now, as sweeps of a 30 x 30 block (the batch's inner kernel) per second,
+// run on that CPU alone. On a shared (virtual) machine one CPU can be much slower than the
+// other for minutes, which caps what any program gains from a second thread: against one thread
+// on the fastest CPU, 2 threads can at best be (v0 + v1) / max(v0, v1) times faster.
+std::vector<double> cpu_speeds() {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) return {};
+  std::vector<double> speeds;
+  for (int cpu = 0; cpu < CPU_SETSIZE && speeds.size() < 2; ++cpu) {
+    if (!CPU_ISSET(cpu, &allowed)) continue;
+    double rate = 0;
+    std::thread worker([&] {
+      cpu_set_t one;
+      CPU_ZERO(&one);
+      CPU_SET(cpu, &one);
+      pthread_setaffinity_np(pthread_self(), sizeof one, &one);
+      const int n = 30;
+      std::vector<double> a0(n * n), a(n * n), scratch(2 * n);
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) a0[i + j * n] = (i == j ? n : 0) + 1.0 / (1 + i + j);
+      const auto t0 = std::chrono::steady_clock::now();
+      int count = 0;
+      while (bench::seconds_since(t0) < 0.2)
+        for (int k = 0; k < 100; ++k, ++count) {
+          a = a0;
+          spd_sweep(a.data(), n, scratch.data());
+        }
+      rate = count / bench::seconds_since(t0);
+    });
+    worker.join();
+    speeds.push_back(rate);
+  }
+  return speeds;
 }
 
 struct Run {
@@ -210,6 +252,14 @@ int main(int argc, char** argv) {
   two.seconds = one.seconds = 1e300;
   bool failed = false;
   for (int r = 0; r < rounds; ++r) {
+    const std::vector<double> speeds = cpu_speeds();
+    if (speeds.size() == 2) {
+      const double fast = std::max(speeds[0], speeds[1]);
+      std::printf(
+          "  round %d: CPU speeds now %.2f and %.2f of the faster: 2 threads can be at most %.2fx "
+          "faster than 1\n",
+          r + 1, speeds[0] / fast, speeds[1] / fast, (speeds[0] + speeds[1]) / fast);
+    }
     for (int jobs : {2, 1}) {
       if (jobs == 1 && two_only) continue;
       const Run run = run_child(path, jobs);
