@@ -345,15 +345,17 @@ constexpr double kBandedConditioning = 1e3;
 // in which every face problem (active weights held at their bounds) is solved exactly. In the free
 // weights the clip Hessian is block tridiagonal in time: frame t's block is the masked, bounded
 // Df'Df + l2 + c_t s restricted to its free set F_t, and the coupling of frames t and t+1 is -s
-// on the targets free in both. One block Cholesky (block Thomas) over time solves it in
-// O(sum_t |F_t|^3), independent of the conditioning of D'D + l2, which is what defeats iterative
-// methods on real rigs (many nearly collinear targets, small l2, many active bounds: there the
-// eigenbasis preconditioner of ClipSolver stopped matching and a 175-target clip hit the outer
-// iteration cap and then ~2400 Gauss-Seidel sweeps, 125-160 s). Costs: ~1.2 |F_t|^3 flops per
-// frame and per outer iteration, sum_t |F_t|^2 doubles of factor storage; the outer iteration
-// converges monotonically in practice (~10-25 on such rigs); a cycling safeguard moves only the
-// worst violations once their number stops falling. Finite: if the active set still moves after
-// max_iterations, ClipSolver and then Gauss-Seidel take over from the warm start.
+// on the targets free in both. One block elimination over time (block Thomas, on explicit
+// inverses of the pivot blocks, see face_solve) solves it in O(sum_t |F_t|^3), independent of the
+// conditioning of D'D + l2, which is what defeats iterative methods on real rigs (many nearly
+// collinear targets, small l2, many active bounds: there the eigenbasis preconditioner of
+// ClipSolver stopped matching and a 175-target clip hit the outer iteration cap and then ~2400
+// Gauss-Seidel sweeps, 125-160 s). Costs: |F_t|^3 / 2 multiply-adds per frame and per outer
+// iteration (frames before the first changed state are not redone), sum_t |F_t|^2 doubles of
+// storage; the outer iteration starts from one Gauss-Seidel sweep over the per-frame solutions
+// and converges monotonically in practice (~6-10 on such rigs); a cycling safeguard moves only
+// the worst violations once their number stops falling. Finite: if the active set still moves
+// after max_iterations, ClipSolver and then Gauss-Seidel take over from the warm start.
 class BandedClip {
  public:
   BandedClip(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), fr_(fr) {
