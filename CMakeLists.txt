@@ -99,14 +99,18 @@ target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_V
 # -ffast-math).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(retarget/spd_sweep.cpp retarget/spd_sweep_avx2.cpp
+                              retarget/clip_pcg.cpp retarget/clip_pcg_avx2.cpp
                               retarget/bounded_lsq.cpp PROPERTIES
                               COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 endif()
-# The sweep (the banded clip solve's kernel) has a second build for AVX2, chosen at run time
-# (retarget/spd_sweep.cpp): bitwise the same results, 4-wide loops.
+# The sweep (the banded clip solve's kernel) and the clip PCG have second builds for AVX2,
+# chosen at run time (retarget/spd_sweep.cpp, retarget/clip_pcg.cpp): bitwise the same results,
+# 4-wide loops.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_property(SOURCE retarget/spd_sweep_avx2.cpp APPEND PROPERTY COMPILE_OPTIONS "-mavx2")
-  target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_SPD_SWEEP_AVX2=1)
+  set_property(SOURCE retarget/spd_sweep_avx2.cpp retarget/clip_pcg_avx2.cpp APPEND PROPERTY
+               COMPILE_OPTIONS "-mavx2")
+  target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_SPD_SWEEP_AVX2=1
+                             RIGCAST_CLIP_PCG_AVX2=1)
 endif()
 
 add_subdirectory(cli)

@@ -10,6 +10,7 @@
 #include <span>
 #include <string>
 
+#include "rigcast/retarget/clip_pcg.h"
 #include "rigcast/retarget/spd_sweep.h"
 
 namespace rigcast {
@@ -105,19 +106,38 @@ Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixX
 // primal-dual active-set loop moves bounds in and out over the whole clip until nothing changes.
 class ClipSolver {
  public:
-  ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), fr_(fr) {
+  ClipSolver(const BlendshapeSolver& bs, const Frames& fr)
+      : bs_(bs), fr_(fr), k_(clip_pcg_kernels()) {
     kf_ = bs.solved_count();
+    kp_ = clip_pcg_padded(kf_);
     t_ = fr.y.cols();
-    s_ = bs.s;
-    gt_.noalias() = bs.DVt * fr.y;
-    gt_.colwise() -= bs.vh;
-    inv_m_.resize(kf_, t_);
-    for (Eigen::Index t = 0; t < t_; ++t) {
-      Eigen::VectorXd d = bs.lambda.array() + s_ * coupling(t);
-      if (t > 0) d.array() -= s_ * s_ * inv_m_.col(t - 1).array();
-      inv_m_.col(t) = d.cwiseInverse();
-    }
-    for (Eigen::MatrixXd* m : {&z_, &r_, &y_, &p_, &q_}) m->resize(kf_, t_);
+    const int n3 = 3 * bs.markers;
+    const auto padded = [this](const Eigen::MatrixXd& m) {
+      Eigen::MatrixXd p = Eigen::MatrixXd::Zero(kp_, m.cols());
+      p.topRows(m.rows()) = m;
+      return p;
+    };
+    vt_ = padded(bs.Vt);
+    v_ = padded(bs.V);
+    u_ = padded(bs.DVt);
+    // Every pass writes whole padded columns before it reads them: no zeroing needed.
+    for (Eigen::MatrixXd* m : {&gt_, &z_, &r_, &y_, &p_, &q_, &w_}) m->resize(kp_, t_);
+    k_.product(u_.data(), kp_, n3, fr.y.data(), n3, t_, gt_.data(), kp_);
+    gt_.topRows(kf_).colwise() -= bs.vh;
+    piv_ = clip_pcg_pivots(bs.lambda.data(), kf_, bs.s, t_);
+    piv_.attach(pb_);
+    pb_.s = bs.s;
+    pb_.vt = vt_.data();
+    pb_.u = u_.data();
+    pb_.miss_off = fr.off.data();
+    pb_.miss = fr.missing.data();
+    act_off_.assign(t_ + 1, 0);
+    point_at_active();
+    const double w_tol = 1e-9;  // feasibility tolerance of a free weight
+    lo_ = -Eigen::VectorXd::Ones(kp_);
+    hi_ = Eigen::VectorXd::Ones(kp_);
+    lo_.head(kf_) = bs.lo.array() - w_tol;
+    hi_.head(kf_) = bs.hi.array() + w_tol;
   }
 
   // The start of the clip solve: the unbounded smoothed clip, exact (one tridiagonal solve per
@@ -128,9 +148,10 @@ class ClipSolver {
                   Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
     act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
     act_.clear();
-    r_ = gt_;
-    precondition();
-    w.noalias() = bs_.V * y_;
+    point_at_active();
+    k_.precondition(pb_, gt_.data(), y_.data());
+    k_.product(v_.data(), kp_, kf_, y_.data(), kp_, t_, w_.data(), kp_);
+    w = w_.topRows(kf_);
     state.setZero(kf_, t_);
     for (Eigen::Index t = 0; t < t_; ++t)
       for (int i = 0; i < kf_; ++i) {
@@ -145,8 +166,8 @@ class ClipSolver {
   int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
             BlendshapeSolveReport& rep) {
     build_active(state);
-    z_.noalias() = bs_.Vt * w;
-    project_onto_face(state);
+    k_.product(vt_.data(), kp_, kf_, w.data(), kf_, t_, z_.data(), kp_);
+    k_.project_onto_face(pb_, z_.data());
     return iterate(w, state, rep);
   }
 
@@ -155,181 +176,73 @@ class ClipSolver {
               BlendshapeSolveReport& rep) {
     const double thr = bs_.settings.tolerance * bs_.tau * std::sqrt(double(kf_) * double(t_));
     const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
-    const double w_tol = 1e-9;
+    const int max_it = 20 * kf_ + 200;
     // Inexact outer iterations first (the active set is still moving, a rough inner solve is
     // enough to move it); the loop only ends after a tight solve that changes nothing.
     bool tight = false;
     int outer = 0;
     for (; outer < bs_.settings.max_iterations; ++outer) {
-      rep.inner_iterations += pcg(thr, tight ? 0.0 : 0.1);
-      w.noalias() = bs_.V * z_;
-      gradient(r_);
-      int changes = 0;
-      for (Eigen::Index t = 0; t < t_; ++t) {
-        for (int i = 0; i < kf_; ++i) {
-          int8_t& st = state(i, t);
-          if (st) {
-            const double mu = bs_.Vt.col(i).dot(r_.col(t));
-            if (st < 0 ? mu < -grad_tol : mu > grad_tol) st = 0, ++changes;
-          } else if (w(i, t) < bs_.lo(i) - w_tol) {
-            st = -1, ++changes;
-          } else if (w(i, t) > bs_.hi(i) + w_tol) {
-            st = 1, ++changes;
-          }
-        }
-      }
+      rep.inner_iterations += k_.pcg(pb_, gt_.data(), z_.data(), r_.data(), y_.data(), p_.data(),
+                                     q_.data(), thr, tight ? 0.0 : 0.1, max_it);
+      k_.product(v_.data(), kp_, kf_, z_.data(), kp_, t_, w_.data(), kp_);
+      k_.gradient(pb_, gt_.data(), z_.data(), r_.data());
+      mu_.resize(act_off_[t_]);
+      k_.multipliers(pb_, r_.data(), mu_.data());
+      const int changes = k_.changes(pb_, kf_, w_.data(), mu_.data(), lo_.data(), hi_.data(),
+                                     grad_tol, state.data());
       if (!changes && tight) break;
       if (!changes) tight = true;
       if (changes) {
         build_active(state);
-        project_onto_face(state);
+        k_.project_onto_face(pb_, z_.data());
       }
     }
+    w.resize(kf_, t_);
     for (Eigen::Index t = 0; t < t_; ++t)
       for (int i = 0; i < kf_; ++i)
         w(i, t) = state(i, t) < 0   ? bs_.lo(i)
                   : state(i, t) > 0 ? bs_.hi(i)
-                                    : std::clamp(w(i, t), bs_.lo(i), bs_.hi(i));
+                                    : std::clamp(w_(i, t), bs_.lo(i), bs_.hi(i));
     rep.converged = outer < bs_.settings.max_iterations;
     return outer + 1;
   }
 
-  using Vec = Eigen::Map<Eigen::VectorXd>;
-  using CVec = Eigen::Map<const Eigen::VectorXd>;
-
-  double coupling(Eigen::Index t) const { return t_ == 1 ? 0.0 : (t == 0 || t == t_ - 1) ? 1 : 2; }
-  Vec col(Eigen::MatrixXd& m, Eigen::Index t) const { return Vec(m.data() + t * kf_, kf_); }
-  CVec col(const Eigen::MatrixXd& m, Eigen::Index t) const { return CVec(m.data() + t * kf_, kf_); }
-
   void build_active(const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
-    act_off_.assign(t_ + 1, 0);
-    act_.clear();
+    act_off_.resize(t_ + 1);
+    act_.resize(static_cast<size_t>(kf_) * t_);
+    bound_.resize(act_.size());
+    int n = 0;
+    act_off_[0] = 0;
     for (Eigen::Index t = 0; t < t_; ++t) {
+      const int8_t* st = state.data() + t * kf_;
       for (int i = 0; i < kf_; ++i)
-        if (state(i, t)) act_.push_back(i);
-      act_off_[t + 1] = static_cast<int>(act_.size());
+        if (st[i]) {
+          act_[n] = i;
+          bound_[n++] = st[i] < 0 ? bs_.lo(i) : bs_.hi(i);
+        }
+      act_off_[t + 1] = n;
     }
+    point_at_active();
   }
 
-  // Moves z_ onto the face: w_i = V_i. z = bound for every active (i, t). The rows of V are
-  // orthonormal, so one correction along each row sets it without disturbing the others.
-  void project_onto_face(const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
-    for (Eigen::Index t = 0; t < t_; ++t) {
-      Vec z = col(z_, t);
-      for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
-        const int i = act_[j];
-        const auto v = bs_.Vt.col(i);
-        const double b = state(i, t) < 0 ? bs_.lo(i) : bs_.hi(i);
-        z += (b - v.dot(z)) * v;
-      }
-    }
-  }
-
-  // Removes the components along frame t's active rows of V.
-  void project(Vec x, Eigen::Index t) const {
-    for (int j = act_off_[t]; j < act_off_[t + 1]; ++j) {
-      const auto v = bs_.Vt.col(act_[j]);
-      x -= v.dot(x) * v;
-    }
-  }
-
-  // out_t = Htilde x: diag(lambda + s c_t) x_t - s (x_{t-1} + x_{t+1}) - (D_J V)'(D_J V) x_t.
-  void apply_h_col(const Eigen::MatrixXd& x, Eigen::Index t, Vec out) const {
-    out = (bs_.lambda.array() + s_ * coupling(t)) * col(x, t).array();
-    if (t > 0) out -= s_ * col(x, t - 1);
-    if (t + 1 < t_) out -= s_ * col(x, t + 1);
-    for (int m : fr_.of(t))
-      for (int c = 0; c < 3; ++c) {
-        const auto u = bs_.DVt.col(3 * m + c);
-        out -= u.dot(col(x, t)) * u;
-      }
-  }
-
-  // out = Htilde z_ - gt_ (the gradient in z), unprojected.
-  void gradient(Eigen::MatrixXd& out) const {
-    for (Eigen::Index t = 0; t < t_; ++t) {
-      apply_h_col(z_, t, col(out, t));
-      col(out, t) -= col(gt_, t);
-    }
-  }
-
-  // q_ = Pi Htilde p_; returns <p_, q_>.
-  double apply_h_projected() {
-    double pq = 0;
-    for (Eigen::Index t = 0; t < t_; ++t) {
-      Vec q = col(q_, t);
-      apply_h_col(p_, t, q);
-      project(q, t);
-      pq += q.dot(col(p_, t));
-    }
-    return pq;
-  }
-
-  // y_ = Pi M r_ with M the unmasked, unbounded clip Hessian's inverse (one tridiagonal solve
-  // per mode, vectorised over modes); returns <r_, y_>.
-  double precondition() {
-    col(y_, 0) = col(r_, 0);
-    for (Eigen::Index t = 1; t < t_; ++t)
-      col(y_, t) = col(r_, t) + s_ * col(inv_m_, t - 1).cwiseProduct(col(y_, t - 1));
-    col(y_, t_ - 1) = col(inv_m_, t_ - 1).cwiseProduct(col(y_, t_ - 1));
-    double ry = 0;
-    for (Eigen::Index t = t_ - 1; t >= 0; --t) {
-      if (t + 1 < t_) {
-        col(y_, t) = col(inv_m_, t).cwiseProduct(col(y_, t) + s_ * col(y_, t + 1));
-        project(col(y_, t + 1), t + 1);  // no longer needed unprojected
-        ry += col(r_, t + 1).dot(col(y_, t + 1));
-      }
-    }
-    project(col(y_, 0), 0);
-    ry += col(r_, 0).dot(col(y_, 0));
-    return ry;
-  }
-
-  // Projected preconditioned CG on z_ (on the face on entry). Stops at ||r|| <= max(thr,
-  // rel * ||r_0||).
-  int pcg(double thr, double rel) {
-    double rr = 0;
-    for (Eigen::Index t = 0; t < t_; ++t) {
-      Vec r = col(r_, t);
-      apply_h_col(z_, t, r);
-      r = col(gt_, t) - r;
-      project(r, t);
-      rr += r.squaredNorm();
-    }
-    const double stop = std::max(thr, rel * std::sqrt(rr));
-    if (std::sqrt(rr) <= stop) return 0;
-    double rho = precondition();
-    p_ = y_;
-    const int max_it = 20 * kf_ + 200;
-    int it = 0;
-    while (it < max_it) {
-      ++it;
-      const double pq = apply_h_projected();
-      if (!(pq > 0)) break;
-      const double alpha = rho / pq;
-      rr = 0;
-      for (Eigen::Index t = 0; t < t_; ++t) {
-        col(z_, t) += alpha * col(p_, t);
-        Vec r = col(r_, t);
-        r -= alpha * col(q_, t);
-        rr += r.squaredNorm();
-      }
-      if (std::sqrt(rr) <= stop) break;
-      const double rho_new = precondition();
-      const double beta = rho_new / rho;
-      rho = rho_new;
-      for (Eigen::Index t = 0; t < t_; ++t) col(p_, t) = col(y_, t) + beta * col(p_, t);
-    }
-    return it;
+  void point_at_active() {
+    pb_.act_off = act_off_.data();
+    pb_.act = act_.data();
+    pb_.bound = bound_.data();
   }
 
   const BlendshapeSolver& bs_;
   const Frames& fr_;
-  int kf_ = 0;
+  const ClipPcgKernels& k_;
+  int kf_ = 0, kp_ = 0;
   Eigen::Index t_ = 0;
-  double s_ = 0;
-  Eigen::MatrixXd gt_, inv_m_, z_, r_, y_, p_, q_;
+  // Padded copies (kp rows): V', V, (Df V)'; the clip's arrays, kp x T.
+  Eigen::MatrixXd vt_, v_, u_, gt_, z_, r_, y_, p_, q_, w_;
+  ClipPcgPivots piv_;
+  Eigen::VectorXd lo_, hi_;
+  ClipPcgProblem pb_;
   std::vector<int> act_off_, act_;
+  std::vector<double> bound_, mu_;
 };
 
 using State = Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>;
@@ -919,8 +832,8 @@ Status blendshape_solve(const BlendshapeSolver& bs, const Eigen::MatrixXd& targe
       const Eigen::Index a = std::max<Eigen::Index>(0, c - overlap);
       const Eigen::Index b = std::min(frames, e + overlap);
       RIGCAST_RETURN_IF_ERROR(solve_range(bs, targets, a, b - a, w, rep));
-      for (int j = 0; j < kf; ++j)
-        weights.row(bs.solved[j]).segment(c, e - c) = w.row(j).segment(c - a, e - c);
+      for (Eigen::Index t = c; t < e; ++t)  // column by column: both are column-major
+        for (int j = 0; j < kf; ++j) weights(bs.solved[j], t) = w(j, t - a);
       ++rep.windows;
       c = e;
     }

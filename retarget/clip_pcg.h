@@ -1,0 +1,92 @@
+// The inner solve of the smoothed clip (ClipSolver, blendshape_solve.cpp): projected
+// preconditioned conjugate gradients in the mode basis z = V'w of H0 = Df'Df + l2 I =
+// V diag(lambda) V', where the clip Hessian without masks and bounds is one tridiagonal matrix per
+// mode (diagonal lambda_k + s c_t with c_t = 1 at the ends and 2 inside, off-diagonal -s). Those
+// tridiagonals, solved exactly, are the preconditioner; the masked markers (low rank per frame)
+// enter the products; the active bounds (w_i = V_i. z_t, orthonormal rows) are projected out.
+//
+// Everything here is a streaming pass over K x T arrays that do not fit in cache, so the passes
+// are fused (three per CG iteration) and the loops run over columns padded to a multiple of 4
+// doubles in 4-wide vector arithmetic. The kernels are built twice, portable (SSE2 on x86-64) and
+// for AVX2, and chosen at run time; both do the same operations in the same order (no FMA), so
+// results are bitwise the same on every machine.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace rigcast {
+
+// Padded mode count for k modes: the column stride of every array below.
+inline int clip_pcg_padded(int k) { return (k + 3) / 4 * 4; }
+
+// One clip (window) of T frames. Column arrays are kp x T, column-major, stride kp; their padding
+// rows are zero and stay zero. Not owned.
+struct ClipPcgProblem {
+  int kp = 0;          // padded mode count (multiple of 4)
+  int64_t frames = 0;  // T >= 2
+  double s = 0;        // effective smoothing, > 0
+  // Inverse Thomas pivots of the per-mode tridiagonals: column t for t < head, then one column
+  // for every later inner frame (the recurrence has reached its fixed point), then the last frame.
+  const double* m_head = nullptr;    // kp x head
+  int64_t head = 0;                  // 1 <= head <= T - 1
+  const double* m_steady = nullptr;  // kp
+  const double* m_last = nullptr;    // kp
+  const double* diag_end = nullptr;  // kp: lambda + s, the Hessian's diagonal at t = 0, T-1
+  const double* diag_in = nullptr;   // kp: lambda + 2 s, inside
+  const double* vt = nullptr;        // kp x kp: column i = row i of V (padded with zeros)
+  const double* u = nullptr;         // kp x 3N: column j = (Df V)' e_j, the mode loads of row j
+  // Frame t's active targets: act[act_off[t] .. act_off[t+1]), their bounds in bound[...].
+  const int* act_off = nullptr;  // T + 1
+  const int* act = nullptr;
+  const double* bound = nullptr;
+  // Frame t's missing markers: miss[miss_off[t] .. miss_off[t+1]).
+  const int* miss_off = nullptr;  // T + 1
+  const int* miss = nullptr;
+};
+
+// The Hessian's diagonals and the inverse Thomas pivots of a clip of `frames` >= 2 frames with
+// modes lambda (k of them) and smoothing s > 0; attach() points a problem at them.
+struct ClipPcgPivots {
+  int kp = 0;
+  int64_t frames = 0, head = 0;
+  std::vector<double> diag_end, diag_in, m_head, m_steady, m_last;
+  void attach(ClipPcgProblem& pb) const;
+};
+ClipPcgPivots clip_pcg_pivots(const double* lambda, int k, double s, int64_t frames);
+
+struct ClipPcgKernels {
+  // y(:, t) = a x(:, t) for t < cols. a: rows x inner, column-major, leading dimension rows
+  // (a multiple of 4); x: inner x cols, leading dimension ldx; y: rows x cols, leading
+  // dimension ldy >= rows.
+  void (*product)(const double* a, int rows, int inner, const double* x, int64_t ldx, int64_t cols,
+                  double* y, int64_t ldy);
+  // y = Pi M r: M the unmasked, unbounded clip Hessian's inverse, Pi the projection off the
+  // active rows. Returns <r, y>.
+  double (*precondition)(const ClipPcgProblem& pb, const double* r, double* y);
+  // Projected PCG on z (on the face on entry; g the right-hand side) until ||r|| <= max(thr,
+  // rel ||r_0||) or max_it iterations, r, y, p, q scratch (kp x T each). Returns the iterations.
+  int (*pcg)(const ClipPcgProblem& pb, const double* g, double* z, double* r, double* y, double* p,
+             double* q, double thr, double rel, int max_it);
+  // out = H z - g (the gradient in z, not projected).
+  void (*gradient)(const ClipPcgProblem& pb, const double* g, const double* z, double* out);
+  // Moves z onto the face: V_i. z_t = bound for every active (i, t).
+  void (*project_onto_face)(const ClipPcgProblem& pb, double* z);
+  // mu[j] = V_i. r_t for every active entry j = (i, t), in the order of act.
+  void (*multipliers)(const ClipPcgProblem& pb, const double* r, double* mu);
+  // The primal-dual active-set step: a free weight out of [lo, hi] becomes active at that bound
+  // (state -1 / 1), an active one whose multiplier mu (as from `multipliers`) exceeds grad_tol
+  // the wrong way becomes free (0). w: kp x T (the weights V z); lo, hi: kp, the bounds widened
+  // by the feasibility tolerance (padding: -1, 1); state: kf x T. Returns the changes.
+  int (*changes)(const ClipPcgProblem& pb, int kf, const double* w, const double* mu,
+                 const double* lo, const double* hi, double grad_tol, int8_t* state);
+};
+
+// The build for this CPU; and both builds, exposed for tests (clip_pcg_avx2_kernels() is the
+// portable build where AVX2 is not built or this CPU lacks it).
+const ClipPcgKernels& clip_pcg_kernels();
+const ClipPcgKernels& clip_pcg_portable_kernels();
+const ClipPcgKernels& clip_pcg_avx2_kernels();
+bool clip_pcg_avx2_available();
+
+}  // namespace rigcast
