@@ -100,15 +100,19 @@ target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_V
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(retarget/spd_sweep.cpp retarget/spd_sweep_avx2.cpp
                               retarget/clip_pcg.cpp retarget/clip_pcg_avx2.cpp
+                              retarget/clip_pcg_avx512.cpp
                               retarget/bounded_lsq.cpp PROPERTIES
                               COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 endif()
-# The sweep (the banded clip solve's kernel) and the clip PCG have second builds for AVX2,
-# chosen at run time (retarget/spd_sweep.cpp, retarget/clip_pcg.cpp): bitwise the same results,
-# 4-wide loops.
+# The sweep (the banded clip solve's kernel) and the clip PCG have second builds for AVX2 (the
+# PCG a third for AVX-512, no FMA), chosen at run time (retarget/spd_sweep.cpp,
+# retarget/clip_pcg.cpp): bitwise the same results, wider loops.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_property(SOURCE retarget/spd_sweep_avx2.cpp retarget/clip_pcg_avx2.cpp APPEND PROPERTY
                COMPILE_OPTIONS "-mavx2")
+  # AVX-512F has FMA instructions of its own: no contraction, or the sums would round differently.
+  set_property(SOURCE retarget/clip_pcg_avx512.cpp APPEND PROPERTY COMPILE_OPTIONS "-mavx512f"
+               "-ffp-contract=off")
   target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_SPD_SWEEP_AVX2=1
                              RIGCAST_CLIP_PCG_AVX2=1)
 endif()

@@ -6,7 +6,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
+#include <memory>
+#include <new>
 #include <span>
 #include <string>
 
@@ -96,6 +99,40 @@ Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixX
   return Status::Ok();
 }
 
+// A column-major rows x cols array on 64-byte boundaries; with rows a multiple of 8 (the clip PCG's
+// padding) every column is, so the AVX-512 kernels' loads never straddle cache lines.
+class AlignedMatrix {
+ public:
+  void resize(Eigen::Index rows, Eigen::Index cols) {
+    const size_t n = static_cast<size_t>(rows) * static_cast<size_t>(cols);
+    if (n > cap_ || !p_) {
+      void* p = std::aligned_alloc(64, (std::max<size_t>(n, 1) * sizeof(double) + 63) / 64 * 64);
+      if (!p) throw std::bad_alloc();
+      p_.reset(static_cast<double*>(p));
+      cap_ = n;
+    }
+    rows_ = rows, cols_ = cols;
+  }
+  // A copy of m with rows zero rows at least (the padding rows zero).
+  void assign_padded(const Eigen::MatrixXd& m, Eigen::Index rows) {
+    resize(rows, m.cols());
+    map().setZero();
+    map().topRows(m.rows()) = m;
+  }
+  double* data() { return p_.get(); }
+  const double* data() const { return p_.get(); }
+  Eigen::Map<Eigen::MatrixXd> map() { return {p_.get(), rows_, cols_}; }
+  double operator()(Eigen::Index i, Eigen::Index j) const { return p_.get()[i + j * rows_]; }
+
+ private:
+  struct Free {
+    void operator()(double* p) const { std::free(p); }
+  };
+  std::unique_ptr<double, Free> p_;
+  size_t cap_ = 0;
+  Eigen::Index rows_ = 0, cols_ = 0;
+};
+
 // The coupled clip (s > 0), method used first when Df'Df + l2 is well conditioned (<= 1e3;
 // otherwise BandedClip below goes first and this is its fallback). In the eigenbasis of H0 = Df'Df
 // + l2 I = V diag(lambda) V' the smoothing term is the same for every mode, so without bounds and
@@ -112,18 +149,13 @@ class ClipSolver {
     kp_ = clip_pcg_padded(kf_);
     t_ = fr.y.cols();
     const int n3 = 3 * bs.markers;
-    const auto padded = [this](const Eigen::MatrixXd& m) {
-      Eigen::MatrixXd p = Eigen::MatrixXd::Zero(kp_, m.cols());
-      p.topRows(m.rows()) = m;
-      return p;
-    };
-    vt_ = padded(bs.Vt);
-    v_ = padded(bs.V);
-    u_ = padded(bs.DVt);
+    vt_.assign_padded(bs.Vt, kp_);
+    v_.assign_padded(bs.V, kp_);
+    u_.assign_padded(bs.DVt, kp_);
     // Every pass writes whole padded columns before it reads them: no zeroing needed.
-    for (Eigen::MatrixXd* m : {&gt_, &z_, &r_, &y_, &p_, &q_, &w_}) m->resize(kp_, t_);
+    for (AlignedMatrix* m : {&gt_, &z_, &r_, &y_, &p_, &q_, &w_}) m->resize(kp_, t_);
     k_.product(u_.data(), kp_, n3, fr.y.data(), n3, t_, gt_.data(), kp_);
-    gt_.topRows(kf_).colwise() -= bs.vh;
+    gt_.map().topRows(kf_).colwise() -= bs.vh;
     piv_ = clip_pcg_pivots(bs.lambda.data(), kf_, bs.s, t_);
     piv_.attach(pb_);
     pb_.s = bs.s;
@@ -149,24 +181,32 @@ class ClipSolver {
     act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
     act_.clear();
     point_at_active();
-    k_.precondition(pb_, gt_.data(), y_.data());
-    k_.product(v_.data(), kp_, kf_, y_.data(), kp_, t_, w_.data(), kp_);
-    w = w_.topRows(kf_);
-    state.setZero(kf_, t_);
-    for (Eigen::Index t = 0; t < t_; ++t)
+    k_.precondition(pb_, gt_.data(), z_.data());
+    k_.product(v_.data(), kp_, kf_, z_.data(), kp_, t_, w_.data(), kp_);
+    w.resize(kf_, t_);
+    state.resize(kf_, t_);
+    const double *lo = bs_.lo.data(), *hi = bs_.hi.data();
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      const double* wp = w_.data() + t * kp_;
+      double* wt = w.data() + t * kf_;
+      int8_t* st = state.data() + t * kf_;
       for (int i = 0; i < kf_; ++i) {
-        if (w(i, t) <= bs_.lo(i))
-          w(i, t) = bs_.lo(i), state(i, t) = -1;
-        else if (w(i, t) >= bs_.hi(i))
-          w(i, t) = bs_.hi(i), state(i, t) = 1;
+        const double v = wp[i];
+        st[i] = v <= lo[i] ? -1 : v >= hi[i] ? 1 : 0;
+        wt[i] = v <= lo[i] ? lo[i] : v >= hi[i] ? hi[i] : v;
       }
+    }
+    // z holds the unbounded solution, whose projection onto the face is the clamped start
+    // (orthonormal rows: z + sum (b_i - V_i. z) V_i has V_i. z = b_i and the rest unchanged).
+    z_is_unbounded_start_ = true;
   }
 
   // w: Kf x T warm start, state: its active set; both out. Returns the outer iterations.
   int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
             BlendshapeSolveReport& rep) {
     build_active(state);
-    k_.product(vt_.data(), kp_, kf_, w.data(), kf_, t_, z_.data(), kp_);
+    if (!z_is_unbounded_start_) k_.product(vt_.data(), kp_, kf_, w.data(), kf_, t_, z_.data(), kp_);
+    z_is_unbounded_start_ = false;
     k_.project_onto_face(pb_, z_.data());
     return iterate(w, state, rep);
   }
@@ -237,9 +277,10 @@ class ClipSolver {
   int kf_ = 0, kp_ = 0;
   Eigen::Index t_ = 0;
   // Padded copies (kp rows): V', V, (Df V)'; the clip's arrays, kp x T.
-  Eigen::MatrixXd vt_, v_, u_, gt_, z_, r_, y_, p_, q_, w_;
+  AlignedMatrix vt_, v_, u_, gt_, z_, r_, y_, p_, q_, w_;
   ClipPcgPivots piv_;
   Eigen::VectorXd lo_, hi_;
+  bool z_is_unbounded_start_ = false;  // set by warm_start for solve
   ClipPcgProblem pb_;
   std::vector<int> act_off_, act_;
   std::vector<double> bound_, mu_;

@@ -9,6 +9,7 @@ namespace rigcast {
 
 #if RIGCAST_CLIP_PCG_AVX2
 extern const ClipPcgKernels clip_pcg_avx2_table;
+extern const ClipPcgKernels clip_pcg_avx512_table;
 #endif
 
 bool clip_pcg_avx2_available() {
@@ -20,7 +21,23 @@ bool clip_pcg_avx2_available() {
 #endif
 }
 
+bool clip_pcg_avx512_available() {
+#if RIGCAST_CLIP_PCG_AVX2
+  static const bool avx512 = __builtin_cpu_supports("avx512f");
+  return avx512;
+#else
+  return false;
+#endif
+}
+
 const ClipPcgKernels& clip_pcg_portable_kernels() { return clip_pcg_portable_table; }
+
+const ClipPcgKernels& clip_pcg_avx512_kernels() {
+#if RIGCAST_CLIP_PCG_AVX2
+  if (clip_pcg_avx512_available()) return clip_pcg_avx512_table;
+#endif
+  return clip_pcg_portable_table;
+}
 
 const ClipPcgKernels& clip_pcg_avx2_kernels() {
 #if RIGCAST_CLIP_PCG_AVX2
@@ -72,7 +89,8 @@ void ClipPcgPivots::attach(ClipPcgProblem& pb) const {
 }
 
 const ClipPcgKernels& clip_pcg_kernels() {
-  static const ClipPcgKernels& k = clip_pcg_avx2_kernels();
+  static const ClipPcgKernels& k =
+      clip_pcg_avx512_available() ? clip_pcg_avx512_kernels() : clip_pcg_avx2_kernels();
   return k;
 }
 

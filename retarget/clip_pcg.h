@@ -6,10 +6,10 @@
 // enter the products; the active bounds (w_i = V_i. z_t, orthonormal rows) are projected out.
 //
 // Everything here is a streaming pass over K x T arrays that do not fit in cache, so the passes
-// are fused (three per CG iteration) and the loops run over columns padded to a multiple of 4
-// doubles in 4-wide vector arithmetic. The kernels are built twice, portable (SSE2 on x86-64) and
-// for AVX2, and chosen at run time; both do the same operations in the same order (no FMA), so
-// results are bitwise the same on every machine.
+// are fused (three per CG iteration) and the loops run over columns padded to a multiple of 8
+// doubles in vector arithmetic. The kernels are built three times, portable (SSE2 on x86-64), for
+// AVX2 and for AVX-512, and chosen at run time; all do the same operations in the same order (no
+// FMA, sums over 8 lanes), so results are bitwise the same on every machine.
 #pragma once
 
 #include <cstdint>
@@ -18,12 +18,12 @@
 namespace rigcast {
 
 // Padded mode count for k modes: the column stride of every array below.
-inline int clip_pcg_padded(int k) { return (k + 3) / 4 * 4; }
+inline int clip_pcg_padded(int k) { return (k + 7) / 8 * 8; }
 
 // One clip (window) of T frames. Column arrays are kp x T, column-major, stride kp; their padding
 // rows are zero and stay zero. Not owned.
 struct ClipPcgProblem {
-  int kp = 0;          // padded mode count (multiple of 4)
+  int kp = 0;          // padded mode count (multiple of 8)
   int64_t frames = 0;  // T >= 2
   double s = 0;        // effective smoothing, > 0
   // Inverse Thomas pivots of the per-mode tridiagonals: column t for t < head, then one column
@@ -57,7 +57,7 @@ ClipPcgPivots clip_pcg_pivots(const double* lambda, int k, double s, int64_t fra
 
 struct ClipPcgKernels {
   // y(:, t) = a x(:, t) for t < cols. a: rows x inner, column-major, leading dimension rows
-  // (a multiple of 4); x: inner x cols, leading dimension ldx; y: rows x cols, leading
+  // (a multiple of 8); x: inner x cols, leading dimension ldx; y: rows x cols, leading
   // dimension ldy >= rows.
   void (*product)(const double* a, int rows, int inner, const double* x, int64_t ldx, int64_t cols,
                   double* y, int64_t ldy);
@@ -82,11 +82,14 @@ struct ClipPcgKernels {
                  const double* lo, const double* hi, double grad_tol, int8_t* state);
 };
 
-// The build for this CPU; and both builds, exposed for tests (clip_pcg_avx2_kernels() is the
-// portable build where AVX2 is not built or this CPU lacks it).
+// The build for this CPU; and every build, exposed for tests (clip_pcg_avx2_kernels() and
+// clip_pcg_avx512_kernels() are the portable build where theirs is not built or this CPU lacks
+// the instructions).
 const ClipPcgKernels& clip_pcg_kernels();
 const ClipPcgKernels& clip_pcg_portable_kernels();
 const ClipPcgKernels& clip_pcg_avx2_kernels();
+const ClipPcgKernels& clip_pcg_avx512_kernels();
 bool clip_pcg_avx2_available();
+bool clip_pcg_avx512_available();
 
 }  // namespace rigcast

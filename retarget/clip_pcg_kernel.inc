@@ -1,9 +1,9 @@
-// The kernels of clip_pcg.h, included by clip_pcg.cpp (the portable build) and clip_pcg_avx2.cpp
-// (the same source built with -mavx2, chosen at run time): RIGCAST_CLIP_PCG_TABLE names the
-// table of entry points. GCC/Clang vector types only, no inline functions with external linkage
-// (Eigen, the standard library), so the linker cannot mix the two builds up. A vector type of 4
-// doubles is split into two SSE2 registers by the portable build; every operation is elementwise
-// and every reduction has a fixed order, so both builds compute the same bits.
+// The kernels of clip_pcg.h, included by clip_pcg.cpp (the portable build), clip_pcg_avx2.cpp and
+// clip_pcg_avx512.cpp (the same source built with -mavx2, or -mavx512f and 8-wide vectors, chosen
+// at run time): RIGCAST_CLIP_PCG_TABLE names the table of entry points. GCC/Clang vector types
+// only, no inline functions with external linkage (Eigen, the standard library), so the linker
+// cannot mix the builds up. Every operation is elementwise and every reduction has a fixed order
+// (no FMA in any build), so all builds compute the same bits.
 #include <cstdint>
 
 #include "rigcast/retarget/clip_pcg.h"
@@ -15,32 +15,57 @@
 namespace rigcast {
 namespace {
 
-typedef double v4 __attribute__((vector_size(32)));
-typedef double v4u __attribute__((vector_size(32), aligned(8), may_alias));
+// W doubles per vector: 8 for the AVX-512 build, 4 for the others (two SSE2 registers per vector
+// in the portable one). Sums run over 8 lanes in every build (two vectors of 4, or one of 8), and
+// the columns are padded to a multiple of 8, so all builds add in the same order.
+#if RIGCAST_CLIP_PCG_WIDTH == 8
+constexpr int W = 8;
+#else
+constexpr int W = 4;
+#endif
+typedef double vec __attribute__((vector_size(8 * W)));
+typedef double vecu __attribute__((vector_size(8 * W), aligned(8), may_alias));
+typedef int64_t veci __attribute__((vector_size(8 * W)));
+constexpr int kParts = 8 / W;  // vectors per 8 lanes
 
 #define RIGCAST_INLINE [[gnu::always_inline]] inline
 
-RIGCAST_INLINE v4 ld(const double* p) { return *reinterpret_cast<const v4u*>(p); }
-RIGCAST_INLINE void st(double* p, v4 v) { *reinterpret_cast<v4u*>(p) = v; }
-RIGCAST_INLINE v4 splat(double x) { return v4{x, x, x, x}; }
-RIGCAST_INLINE double hsum(v4 a) { return (a[0] + a[1]) + (a[2] + a[3]); }
+RIGCAST_INLINE vec ld(const double* p) { return *reinterpret_cast<const vecu*>(p); }
+RIGCAST_INLINE void st(double* p, vec v) { *reinterpret_cast<vecu*>(p) = v; }
+RIGCAST_INLINE vec splat(double x) { return vec{} + x; }
 
-// a . b over kp (a multiple of 4) doubles; two accumulators, fixed order.
-RIGCAST_INLINE double dot(const double* a, const double* b, int kp) {
-  v4 s0 = {0, 0, 0, 0}, s1 = {0, 0, 0, 0};
-  int j = 0;
-  for (; j + 8 <= kp; j += 8) {
-    s0 += ld(a + j) * ld(b + j);
-    s1 += ld(a + j + 4) * ld(b + j + 4);
+// Eight lanes of partial sums.
+struct Acc8 {
+  vec p[kParts] = {};
+  // Adds a[0..8) * b[0..8).
+  RIGCAST_INLINE void add(const double* a, const double* b) {
+    for (int q = 0; q < kParts; ++q) p[q] += ld(a + W * q) * ld(b + W * q);
   }
-  if (j < kp) s0 += ld(a + j) * ld(b + j);
-  return hsum(s0 + s1);
+  // Lanes i and i + 4 first, then pairwise.
+  RIGCAST_INLINE double sum() const {
+    double l[4];
+    for (int i = 0; i < 4; ++i) {
+      if constexpr (W == 8) {
+        l[i] = p[0][i] + p[0][i + 4];
+      } else {
+        l[i] = p[0][i] + p[kParts - 1][i];
+      }
+    }
+    return (l[0] + l[1]) + (l[2] + l[3]);
+  }
+};
+
+// a . b over kp (a multiple of 8) doubles.
+RIGCAST_INLINE double dot(const double* a, const double* b, int kp) {
+  Acc8 s;
+  for (int j = 0; j < kp; j += 8) s.add(a + j, b + j);
+  return s.sum();
 }
 
 // x += c v.
 RIGCAST_INLINE void axpy(double c, const double* v, double* x, int kp) {
-  const v4 cv = splat(c);
-  for (int j = 0; j < kp; j += 4) st(x + j, ld(x + j) + cv * ld(v + j));
+  const vec cv = splat(c);
+  for (int j = 0; j < kp; j += W) st(x + j, ld(x + j) + cv * ld(v + j));
 }
 
 // x -= sum_a (v_a . x) v_a, or with c given (c_a = b_a - v_a . x): x += sum_a c_a v_a, for N
@@ -48,19 +73,16 @@ RIGCAST_INLINE void axpy(double c, const double* v, double* x, int kp) {
 // products nor the updates wait on each other.
 template <int N, bool kBound>
 RIGCAST_INLINE void project_rows(const double* const* v, const double* b, double* x, int kp) {
-  v4 acc[N];
+  Acc8 acc[N];
+  for (int j = 0; j < kp; j += 8) {
 #pragma GCC unroll 8
-  for (int a = 0; a < N; ++a) acc[a] = v4{0, 0, 0, 0};
-  for (int j = 0; j < kp; j += 4) {
-    const v4 xj = ld(x + j);
-#pragma GCC unroll 8
-    for (int a = 0; a < N; ++a) acc[a] += ld(v[a] + j) * xj;
+    for (int a = 0; a < N; ++a) acc[a].add(v[a] + j, x + j);
   }
   double c[N];
 #pragma GCC unroll 8
-  for (int a = 0; a < N; ++a) c[a] = kBound ? b[a] - hsum(acc[a]) : -hsum(acc[a]);
-  for (int j = 0; j < kp; j += 4) {
-    v4 xj = ld(x + j);
+  for (int a = 0; a < N; ++a) c[a] = kBound ? b[a] - acc[a].sum() : -acc[a].sum();
+  for (int j = 0; j < kp; j += W) {
+    vec xj = ld(x + j);
 #pragma GCC unroll 8
     for (int a = 0; a < N; ++a) xj += splat(c[a]) * ld(v[a] + j);
     st(x + j, xj);
@@ -130,14 +152,14 @@ struct Clip {
   RIGCAST_INLINE void apply(const double* x, int64_t t, double* out) const {
     const double* xt = col(x, t);
     const double* d = t == 0 || t == frames - 1 ? pb.diag_end : pb.diag_in;
-    const v4 sv = splat(s);
+    const vec sv = splat(s);
     if (t > 0 && t + 1 < frames) {
       const double *xp = col(x, t - 1), *xn = col(x, t + 1);
-      for (int j = 0; j < kp; j += 4)
+      for (int j = 0; j < kp; j += W)
         st(out + j, ld(d + j) * ld(xt + j) - sv * ld(xp + j) - sv * ld(xn + j));
     } else {
       const double* xo = col(x, t == 0 ? 1 : t - 1);
-      for (int j = 0; j < kp; j += 4) st(out + j, ld(d + j) * ld(xt + j) - sv * ld(xo + j));
+      for (int j = 0; j < kp; j += W) st(out + j, ld(d + j) * ld(xt + j) - sv * ld(xo + j));
     }
     for (int i = pb.miss_off[t]; i < pb.miss_off[t + 1]; ++i)
       for (int c = 0; c < 3; ++c) {
@@ -151,28 +173,28 @@ struct Clip {
     double* yt = col(y, t);
     const double* rt = col(r, t);
     if (t == 0) {
-      for (int j = 0; j < kp; j += 4) st(yt + j, ld(rt + j));
+      for (int j = 0; j < kp; j += W) st(yt + j, ld(rt + j));
       return;
     }
     const double *yp = col(y, t - 1), *mp = m(t - 1);
-    const v4 sv = splat(s);
-    for (int j = 0; j < kp; j += 4) st(yt + j, ld(rt + j) + sv * (ld(mp + j) * ld(yp + j)));
+    const vec sv = splat(s);
+    for (int j = 0; j < kp; j += W) st(yt + j, ld(rt + j) + sv * (ld(mp + j) * ld(yp + j)));
   }
 
   // The backward half, then the projection; returns <r, y>.
   double backward(const double* r, double* y) const {
-    const v4 sv = splat(s);
+    const vec sv = splat(s);
     {
       double* yt = col(y, frames - 1);
       const double* mt = m(frames - 1);
-      for (int j = 0; j < kp; j += 4) st(yt + j, ld(mt + j) * ld(yt + j));
+      for (int j = 0; j < kp; j += W) st(yt + j, ld(mt + j) * ld(yt + j));
     }
     double ry = 0;
     for (int64_t t = frames - 2; t >= 0; --t) {
       double* yt = col(y, t);
       double* yn = col(y, t + 1);
       const double* mt = m(t);
-      for (int j = 0; j < kp; j += 4) st(yt + j, ld(mt + j) * (ld(yt + j) + sv * ld(yn + j)));
+      for (int j = 0; j < kp; j += W) st(yt + j, ld(mt + j) * (ld(yt + j) + sv * ld(yn + j)));
       project(yn, t + 1);  // no longer needed unprojected
       ry += dot(col(r, t + 1), yn, kp);
     }
@@ -199,7 +221,7 @@ int pcg(const ClipPcgProblem& pb, const double* g, double* z, double* r, double*
     double* rt = c.col(r, t);
     c.apply(z, t, rt);
     const double* gt = c.col(g, t);
-    for (int j = 0; j < kp; j += 4) st(rt + j, ld(gt + j) - ld(rt + j));
+    for (int j = 0; j < kp; j += W) st(rt + j, ld(gt + j) - ld(rt + j));
     c.project(rt, t);
     rr += dot(rt, rt, kp);
     c.forward(r, y, t);
@@ -215,10 +237,10 @@ int pcg(const ClipPcgProblem& pb, const double* g, double* z, double* r, double*
     double* pt = c.col(p, t);
     const double* yt = c.col(y, t);
     if (first) {
-      for (int j = 0; j < kp; j += 4) st(pt + j, ld(yt + j));
+      for (int j = 0; j < kp; j += W) st(pt + j, ld(yt + j));
     } else {
-      const v4 bv = splat(beta);
-      for (int j = 0; j < kp; j += 4) st(pt + j, ld(yt + j) + bv * ld(pt + j));
+      const vec bv = splat(beta);
+      for (int j = 0; j < kp; j += W) st(pt + j, ld(yt + j) + bv * ld(pt + j));
     }
   };
   int it = 0;
@@ -236,13 +258,13 @@ int pcg(const ClipPcgProblem& pb, const double* g, double* z, double* r, double*
     }
     if (!(pq > 0)) break;
     const double alpha = rho / pq;
-    const v4 av = splat(alpha);
+    const vec av = splat(alpha);
     // z += alpha p, r -= alpha q, and the forward sweep of the next y.
     rr = 0;
     for (int64_t t = 0; t < frames; ++t) {
       double *zt = c.col(z, t), *rt = c.col(r, t);
       const double *pt = c.col(p, t), *qt = c.col(q, t);
-      for (int j = 0; j < kp; j += 4) {
+      for (int j = 0; j < kp; j += W) {
         st(zt + j, ld(zt + j) + av * ld(pt + j));
         st(rt + j, ld(rt + j) - av * ld(qt + j));
       }
@@ -264,7 +286,7 @@ void gradient(const ClipPcgProblem& pb, const double* g, const double* z, double
     double* ot = c.col(out, t);
     c.apply(z, t, ot);
     const double* gt = c.col(g, t);
-    for (int j = 0; j < c.kp; j += 4) st(ot + j, ld(ot + j) - ld(gt + j));
+    for (int j = 0; j < c.kp; j += W) st(ot + j, ld(ot + j) - ld(gt + j));
   }
 }
 
@@ -285,7 +307,6 @@ void multipliers(const ClipPcgProblem& pb, const double* r, double* mu) {
 
 int changes(const ClipPcgProblem& pb, int kf, const double* w, const double* mu, const double* lo,
             const double* hi, double grad_tol, int8_t* state) {
-  typedef int64_t v4i __attribute__((vector_size(32)));
   const Clip c(pb);
   int n = 0;
   for (int64_t t = 0; t < c.frames; ++t) {
@@ -293,9 +314,11 @@ int changes(const ClipPcgProblem& pb, int kf, const double* w, const double* mu,
     int8_t* st = state + t * kf;
     // Free weights out of bounds. Active ones sit on their bound (to rounding), so a frame whose
     // weights are all within the widened bounds has nothing to add.
-    v4i out = {0, 0, 0, 0};
-    for (int j = 0; j < c.kp; j += 4) out |= (ld(wt + j) < ld(lo + j)) | (ld(wt + j) > ld(hi + j));
-    if (out[0] | out[1] | out[2] | out[3]) {
+    veci out = {};
+    for (int j = 0; j < c.kp; j += W) out |= (ld(wt + j) < ld(lo + j)) | (ld(wt + j) > ld(hi + j));
+    int64_t any = 0;
+    for (int i = 0; i < W; ++i) any |= out[i];
+    if (any) {
       for (int i = 0; i < kf; ++i)
         if (!st[i] && (wt[i] < lo[i] || wt[i] > hi[i])) st[i] = wt[i] < lo[i] ? -1 : 1, ++n;
     }
@@ -309,59 +332,61 @@ int changes(const ClipPcgProblem& pb, int kf, const double* w, const double* mu,
   return n;
 }
 
-// Rows [r0, r0 + 4 C) of F columns of y = a x: each entry summed over the inner index in order.
+// Rows [r0, r0 + W C) of F columns of y = a x: each entry summed over the inner index in order.
 template <int C, int F>
 RIGCAST_INLINE void product_block(const double* a, int rows, int inner, const double* x,
                                   int64_t ldx, double* y, int64_t ldy, int r0) {
-  v4 acc[F][C];
+  vec acc[F][C];
 #pragma GCC unroll 4
   for (int f = 0; f < F; ++f)
-#pragma GCC unroll 4
-    for (int c = 0; c < C; ++c) acc[f][c] = v4{0, 0, 0, 0};
+#pragma GCC unroll 16
+    for (int c = 0; c < C; ++c) acc[f][c] = vec{};
   for (int k = 0; k < inner; ++k) {
     const double* ak = a + static_cast<int64_t>(k) * rows + r0;
-    v4 av[C];
-#pragma GCC unroll 4
-    for (int c = 0; c < C; ++c) av[c] = ld(ak + 4 * c);
 #pragma GCC unroll 4
     for (int f = 0; f < F; ++f) {
-      const v4 xs = splat(x[f * ldx + k]);
-#pragma GCC unroll 4
-      for (int c = 0; c < C; ++c) acc[f][c] += av[c] * xs;
+      const vec xs = splat(x[f * ldx + k]);
+#pragma GCC unroll 16
+      for (int c = 0; c < C; ++c) acc[f][c] += ld(ak + W * c) * xs;
     }
   }
 #pragma GCC unroll 4
   for (int f = 0; f < F; ++f)
-#pragma GCC unroll 4
-    for (int c = 0; c < C; ++c) st(y + f * ldy + r0 + 4 * c, acc[f][c]);
+#pragma GCC unroll 16
+    for (int c = 0; c < C; ++c) st(y + f * ldy + r0 + W * c, acc[f][c]);
 }
 
-template <int F>
-RIGCAST_INLINE void product_columns(const double* a, int rows, int inner, const double* x,
-                                    int64_t ldx, double* y, int64_t ldy) {
-  int r0 = 0;
-  for (; r0 + 16 <= rows; r0 += 16) product_block<4, F>(a, rows, inner, x, ldx, y, ldy, r0);
-  switch ((rows - r0) / 4) {
-    case 3:
-      product_block<3, F>(a, rows, inner, x, ldx, y, ldy, r0);
-      break;
-    case 2:
-      product_block<2, F>(a, rows, inner, x, ldx, y, ldy, r0);
-      break;
-    case 1:
-      product_block<1, F>(a, rows, inner, x, ldx, y, ldy, r0);
-      break;
-    default:
-      break;
+// Blocks of up to kMaxC vectors (52 or 64 rows: a paper-sized rig in one block), one frame at a
+// time or two where registers allow: the block's accumulators stay in registers over the whole
+// inner loop, and with that many independent sums there is no wait on the adds.
+constexpr int kMaxC = W == 8 ? 8 : 13;
+template <int C>
+RIGCAST_INLINE void product_rows(const double* a, int rows, int inner, const double* x, int64_t ldx,
+                                 int64_t cols, double* y, int64_t ldy, int r0) {
+  constexpr int F = C <= (W == 8 ? 12 : 6) ? 2 : 1;
+  int64_t t = 0;
+  for (; t + F <= cols; t += F)
+    product_block<C, F>(a, rows, inner, x + t * ldx, ldx, y + t * ldy, ldy, r0);
+  for (; t < cols; ++t) product_block<C, 1>(a, rows, inner, x + t * ldx, ldx, y + t * ldy, ldy, r0);
+}
+
+template <int C>
+RIGCAST_INLINE void product_dispatch(int c, const double* a, int rows, int inner, const double* x,
+                                     int64_t ldx, int64_t cols, double* y, int64_t ldy, int r0) {
+  if constexpr (C > 1) {
+    if (c < C) return product_dispatch<C - 1>(c, a, rows, inner, x, ldx, cols, y, ldy, r0);
   }
+  product_rows<C>(a, rows, inner, x, ldx, cols, y, ldy, r0);
 }
 
 void product(const double* a, int rows, int inner, const double* x, int64_t ldx, int64_t cols,
              double* y, int64_t ldy) {
-  int64_t t = 0;
-  for (; t + 2 <= cols; t += 2)
-    product_columns<2>(a, rows, inner, x + t * ldx, ldx, y + t * ldy, ldy);
-  if (t < cols) product_columns<1>(a, rows, inner, x + t * ldx, ldx, y + t * ldy, ldy);
+  const int nv = rows / W, blocks = (nv + kMaxC - 1) / kMaxC;
+  for (int b = 0, v0 = 0; b < blocks; ++b) {
+    const int c = (nv - v0) / (blocks - b);  // even blocks
+    product_dispatch<kMaxC>(c, a, rows, inner, x, ldx, cols, y, ldy, W * v0);
+    v0 += c;
+  }
 }
 
 #undef RIGCAST_INLINE

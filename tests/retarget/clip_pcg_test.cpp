@@ -112,13 +112,20 @@ struct Clip {
 };
 
 std::vector<const ClipPcgKernels*> builds() {
-  return {&clip_pcg_portable_kernels(), &clip_pcg_avx2_kernels()};
+  return {&clip_pcg_portable_kernels(), &clip_pcg_avx2_kernels(), &clip_pcg_avx512_kernels()};
+}
+
+// Whether every build computed the same bits.
+void expect_same_bits(const std::vector<Eigen::MatrixXd>& m) {
+  for (size_t b = 1; b < m.size(); ++b)
+    EXPECT_EQ(std::memcmp(m[0].data(), m[b].data(), m[0].size() * sizeof(double)), 0)
+        << "build " << b << " differs from the portable build";
 }
 
 TEST(ClipPcg, ProductEqualsEigenInBothBuilds) {
   std::mt19937 rng(3);
   std::normal_distribution<double> normal(0, 1);
-  for (int rows : {4, 8, 12, 16, 20, 52, 60})
+  for (int rows : {8, 16, 24, 56, 64, 72, 112, 176})
     for (int inner : {1, 3, 7, 52, 99})
       for (int cols : {1, 2, 5}) {
         Eigen::MatrixXd a(rows, inner), x(inner + 2, cols);  // ldx > inner
@@ -134,7 +141,7 @@ TEST(ClipPcg, ProductEqualsEigenInBothBuilds) {
           EXPECT_EQ(y.bottomRows(4).maxCoeff(), 7.0);  // nothing written past the rows
           got.push_back(y);
         }
-        EXPECT_EQ(std::memcmp(got[0].data(), got[1].data(), got[0].size() * sizeof(double)), 0);
+        expect_same_bits(got);
       }
 }
 
@@ -222,8 +229,7 @@ TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
       for (int j = 0; j < na; ++j) EXPECT_NEAR(mu[j], -sol(nz + j), 1e-9) << "active " << j;
       zs.push_back(z);
     }
-    EXPECT_EQ(std::memcmp(zs[0].data(), zs[1].data(), zs[0].size() * sizeof(double)), 0)
-        << "the builds differ";
+    expect_same_bits(zs);
   }
 }
 
@@ -233,8 +239,8 @@ TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
   c.missing = {{}, {}};
   c.build();
   Eigen::MatrixXd w = Eigen::MatrixXd::Zero(c.kp, 2);
-  w.col(0) << 0.5, 0.0, 1.0, 1.5;   // target 3 above hi
-  w.col(1) << -0.2, 0.3, 1.0, 0.7;  // target 0 below lo; 2 at hi within tolerance: stays free
+  w.col(0).head(4) << 0.5, 0.0, 1.0, 1.5;   // target 3 above hi
+  w.col(1).head(4) << -0.2, 0.3, 1.0, 0.7;  // target 0 below lo; 2 at hi within tolerance: free
   const Eigen::VectorXd lo = Eigen::VectorXd::Constant(c.kp, -1e-9),
                         hi = Eigen::VectorXd::Constant(c.kp, 1 + 1e-9);
   Eigen::Matrix<int8_t, 4, 2> state;
@@ -255,10 +261,15 @@ TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
   }
 }
 
-TEST(ClipPcg, Avx2BuildIsChosenWhereTheCpuHasIt) {
-  if (!clip_pcg_avx2_available()) GTEST_SKIP() << "no AVX2 build or CPU: portable only";
-  EXPECT_EQ(&clip_pcg_kernels(), &clip_pcg_avx2_kernels());
-  EXPECT_NE(&clip_pcg_avx2_kernels(), &clip_pcg_portable_kernels());
+TEST(ClipPcg, WidestBuildIsChosenWhereTheCpuHasIt) {
+  if (clip_pcg_avx512_available()) {
+    EXPECT_EQ(&clip_pcg_kernels(), &clip_pcg_avx512_kernels());
+    EXPECT_NE(&clip_pcg_avx512_kernels(), &clip_pcg_portable_kernels());
+  } else if (clip_pcg_avx2_available()) {
+    EXPECT_EQ(&clip_pcg_kernels(), &clip_pcg_avx2_kernels());
+  } else {
+    GTEST_SKIP() << "no AVX2 or AVX-512 build or CPU: portable only";
+  }
 }
 
 }  // namespace
