@@ -141,6 +141,10 @@ class AlignedMatrix {
 // precondition a projected conjugate-gradient solve in z = V'w coordinates that adds the masks (low
 // rank per frame) and keeps the active bounds (w_i = V_i. z, orthonormal rows) fixed. An outer
 // primal-dual active-set loop moves bounds in and out over the whole clip until nothing changes.
+// The passes over the clip are the kernels of clip_pcg.h (padded columns, SIMD builds chosen at
+// run time); on bench_blendshape_solve's rig a window takes ~7 outer and ~22 CG iterations, and
+// the kernels run at the machine's compute rate rather than its memory bandwidth (fusing them
+// further, or not storing q, measured slower).
 class ClipSolver {
  public:
   ClipSolver(const BlendshapeSolver& bs, const Frames& fr)
