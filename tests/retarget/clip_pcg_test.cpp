@@ -192,6 +192,8 @@ TEST(ClipPcg, PreconditionerIsTheUnmaskedUnboundedClipInverse) {
 TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
   for (unsigned seed : {1u, 2u, 3u}) {
     Clip c(7, 3, 11, 0.9, seed);
+    c.missing[2] = {0, 1, 2};  // 9 masked rows: more than one group of 8
+    c.build();
     // Dense KKT: [H C'; C 0] [z; l] = [g; b], C the active rows of V per frame.
     const Eigen::MatrixXd h = c.hessian(true);
     const int na = static_cast<int>(c.act.size()), nz = c.k * c.t;
