@@ -147,8 +147,7 @@ class AlignedMatrix {
 // further, or not storing q, measured slower).
 class ClipSolver {
  public:
-  ClipSolver(const BlendshapeSolver& bs, const Frames& fr)
-      : bs_(bs), fr_(fr), k_(clip_pcg_kernels()) {
+  ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), k_(clip_pcg_kernels()) {
     kf_ = bs.solved_count();
     kp_ = clip_pcg_padded(kf_);
     t_ = fr.y.cols();
@@ -276,7 +275,6 @@ class ClipSolver {
   }
 
   const BlendshapeSolver& bs_;
-  const Frames& fr_;
   const ClipPcgKernels& k_;
   int kf_ = 0, kp_ = 0;
   Eigen::Index t_ = 0;
