@@ -26,7 +26,10 @@ struct ObjData {
   std::vector<int> tris;  // only filled when faces are wanted
 };
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+// The blanks of C's isspace, which OpenMesh's reader (operator>>) also splits on: with fewer, a
+// line such as "f\v33v ..." was no face here but one there, and aborted OpenMesh (found by
+// fuzz_obj_folder).
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
 
 std::string_view next_token(std::string_view& s) {
   size_t i = 0;

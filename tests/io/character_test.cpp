@@ -583,6 +583,24 @@ TEST(CharacterObjFolderRegression, FaceWithoutAVertexIndexIsAnError) {
       << c.status().message();
 }
 
+// Found by fuzz_obj_folder: a neutral whose face line is "f\v33v ..." (a vertical tab after the
+// f). The strict reader did not split on \v and skipped the line, OpenMesh's reader did and
+// aborted on it; both now see a face, and the strict reader rejects its index first.
+TEST(CharacterObjFolderRegression, FaceAfterAVerticalTabIsAnError) {
+  const std::string crash = std::string(RIGCAST_SOURCE_DIR) +
+                            "/tests/io/regressions/fuzz_obj_folder_face_after_vertical_tab.txt";
+  std::ifstream f(crash, std::ios::binary);
+  ASSERT_TRUE(f) << crash;
+  test::TempDir dir;
+  write_file(dir.file("neutral.obj"),
+             std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()));
+  auto c = load_obj_folder_character(dir.path().string());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("neutral.obj: line 4: expected a vertex index, found '33v'"),
+            std::string::npos)
+      << c.status().message();
+}
+
 // ---- conformance on the shared data
 // --------------------------------------------------------------
 
