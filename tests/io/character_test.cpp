@@ -568,9 +568,10 @@ TEST(CharacterObjFolder, ShapesAndErrors) {
 // Found by fuzz_obj_folder: a neutral with the face `f /3/1` (no vertex index) reached OpenMesh's
 // OBJ reader, whose assertion aborted the process. The strict reader now rejects it first, with
 // the file and line. (The fuzzer packs a folder into one input; this one is a lone neutral.obj.)
-TEST(CharacterObjFolderRegression, FaceWithoutAVertexIndexIsAnError) {
-  const std::string crash = std::string(RIGCAST_SOURCE_DIR) +
-                            "/tests/io/regressions/fuzz_obj_folder_face_without_vertex_index.txt";
+// Loads tests/io/regressions/NAME as the neutral.obj of a folder and expects an error that
+// contains `message`.
+void expect_obj_neutral_error(const std::string& name, const std::string& message) {
+  const std::string crash = std::string(RIGCAST_SOURCE_DIR) + "/tests/io/regressions/" + name;
   std::ifstream f(crash, std::ios::binary);
   ASSERT_TRUE(f) << crash;
   test::TempDir dir;
@@ -578,27 +579,20 @@ TEST(CharacterObjFolderRegression, FaceWithoutAVertexIndexIsAnError) {
              std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()));
   auto c = load_obj_folder_character(dir.path().string());
   ASSERT_FALSE(c.ok());
-  EXPECT_NE(c.status().message().find("neutral.obj: line 9: expected a vertex index, found '/3/1'"),
-            std::string::npos)
-      << c.status().message();
+  EXPECT_NE(c.status().message().find(message), std::string::npos) << c.status().message();
+}
+
+TEST(CharacterObjFolderRegression, FaceWithoutAVertexIndexIsAnError) {
+  expect_obj_neutral_error("fuzz_obj_folder_face_without_vertex_index.txt",
+                           "neutral.obj: line 9: expected a vertex index, found '/3/1'");
 }
 
 // Found by fuzz_obj_folder: a neutral whose face line is "f\v33v ..." (a vertical tab after the
 // f). The strict reader did not split on \v and skipped the line, OpenMesh's reader did and
 // aborted on it; both now see a face, and the strict reader rejects its index first.
 TEST(CharacterObjFolderRegression, FaceAfterAVerticalTabIsAnError) {
-  const std::string crash = std::string(RIGCAST_SOURCE_DIR) +
-                            "/tests/io/regressions/fuzz_obj_folder_face_after_vertical_tab.txt";
-  std::ifstream f(crash, std::ios::binary);
-  ASSERT_TRUE(f) << crash;
-  test::TempDir dir;
-  write_file(dir.file("neutral.obj"),
-             std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()));
-  auto c = load_obj_folder_character(dir.path().string());
-  ASSERT_FALSE(c.ok());
-  EXPECT_NE(c.status().message().find("neutral.obj: line 4: expected a vertex index, found '33v'"),
-            std::string::npos)
-      << c.status().message();
+  expect_obj_neutral_error("fuzz_obj_folder_face_after_vertical_tab.txt",
+                           "neutral.obj: line 4: expected a vertex index, found '33v'");
 }
 
 // ---- conformance on the shared data
