@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <new>
@@ -99,38 +100,77 @@ Status solve_frames(const BlendshapeSolver& bs, const Frames& fr, Eigen::MatrixX
   return Status::Ok();
 }
 
-// A column-major rows x cols array on 64-byte boundaries; with rows a multiple of 8 (the clip PCG's
-// padding) every column is, so the AVX-512 kernels' loads never straddle cache lines.
+// A column-major rows x cols array on 64-byte boundaries; with rows a multiple of 64 bytes (the
+// clip PCG's padding) every column is, so the AVX-512 kernels' loads never straddle cache lines.
+template <class Real>
 class AlignedMatrix {
  public:
+  using Matrix = Eigen::Matrix<Real, Eigen::Dynamic, Eigen::Dynamic>;
   void resize(Eigen::Index rows, Eigen::Index cols) {
     const size_t n = static_cast<size_t>(rows) * static_cast<size_t>(cols);
     if (n > cap_ || !p_) {
-      void* p = std::aligned_alloc(64, (std::max<size_t>(n, 1) * sizeof(double) + 63) / 64 * 64);
+      void* p = std::aligned_alloc(64, (std::max<size_t>(n, 1) * sizeof(Real) + 63) / 64 * 64);
       if (!p) throw std::bad_alloc();
-      p_.reset(static_cast<double*>(p));
+      p_.reset(static_cast<Real*>(p));
       cap_ = n;
     }
     rows_ = rows, cols_ = cols;
   }
-  // A copy of m with rows zero rows at least (the padding rows zero).
+  // A copy of m (converted to Real) with rows rows at least (the padding rows zero).
   void assign_padded(const Eigen::MatrixXd& m, Eigen::Index rows) {
     resize(rows, m.cols());
     map().setZero();
-    map().topRows(m.rows()) = m;
+    map().topRows(m.rows()) = m.cast<Real>();
   }
-  double* data() { return p_.get(); }
-  const double* data() const { return p_.get(); }
-  Eigen::Map<Eigen::MatrixXd> map() { return {p_.get(), rows_, cols_}; }
-  double operator()(Eigen::Index i, Eigen::Index j) const { return p_.get()[i + j * rows_]; }
+  Real* data() { return p_.get(); }
+  const Real* data() const { return p_.get(); }
+  Eigen::Map<Matrix> map() { return {p_.get(), rows_, cols_}; }
+  Eigen::Map<const Matrix> map() const { return {p_.get(), rows_, cols_}; }
+  Real operator()(Eigen::Index i, Eigen::Index j) const { return p_.get()[i + j * rows_]; }
 
  private:
   struct Free {
-    void operator()(double* p) const { std::free(p); }
+    void operator()(Real* p) const { std::free(p); }
   };
-  std::unique_ptr<double, Free> p_;
+  std::unique_ptr<Real, Free> p_;
   size_t cap_ = 0;
   Eigen::Index rows_ = 0, cols_ = 0;
+};
+
+using State = Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>;
+
+// ClipSolver's arrays in one precision: padded copies of V', V and (Df V)', the right-hand side
+// and the PCG's vectors (kp x T each), the problem the kernels see.
+template <class Real>
+struct ClipArrays {
+  const ClipPcgKernelsT<Real>& k = clip_pcg_kernels<Real>();
+  int kp = 0;
+  AlignedMatrix<Real> vt, v, u, g, z, r, y, p, q, w;
+  ClipPcgPivotsT<Real> piv;
+  ClipPcgProblemT<Real> pb;
+  std::vector<Real> bound, mu;
+  std::vector<Real> lo, hi;  // kp: the bounds widened by w_tol (padding -1, 1)
+
+  void setup(const BlendshapeSolver& bs, const Frames& fr, Eigen::Index t, double w_tol) {
+    const int kf = bs.solved_count();
+    kp = clip_pcg_padded<Real>(kf);
+    vt.assign_padded(bs.Vt, kp);
+    v.assign_padded(bs.V, kp);
+    u.assign_padded(bs.DVt, kp);
+    // Every pass writes whole padded columns before it reads them: no zeroing needed.
+    for (AlignedMatrix<Real>* m : {&g, &z, &r, &y, &p, &q, &w}) m->resize(kp, t);
+    piv = clip_pcg_pivots<Real>(bs.lambda.data(), kf, bs.s, t);
+    piv.attach(pb);
+    pb.s = static_cast<Real>(bs.s);
+    pb.vt = vt.data();
+    pb.u = u.data();
+    pb.miss_off = fr.off.data();
+    pb.miss = fr.missing.data();
+    lo.assign(kp, Real(-1));
+    hi.assign(kp, Real(1));
+    for (int i = 0; i < kf; ++i) lo[i] = static_cast<Real>(bs.lo(i) - w_tol);
+    for (int i = 0; i < kf; ++i) hi[i] = static_cast<Real>(bs.hi(i) + w_tol);
+  }
 };
 
 // The coupled clip (s > 0), method used first when Df'Df + l2 is well conditioned (<= 1e3;
@@ -145,58 +185,56 @@ class AlignedMatrix {
 // run time); on bench_blendshape_solve's rig a window takes ~7 outer and ~22 CG iterations, and
 // the kernels run at the machine's compute rate rather than its memory bandwidth (fusing them
 // further, or not storing q, measured slower).
+//
+// From its own start (warm_start) the loop first runs in float: while the active set still moves
+// the face solves are rough (10% of the residual), so float's precision is enough and its kernels
+// take about half the vectors and bytes. Once a float step changes nothing, z goes to double and
+// the loop goes on there (a tight solve, then steps until nothing changes), so what it returns is
+// the double solve's, to the same tolerance as without the float phase.
 class ClipSolver {
  public:
-  ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs), k_(clip_pcg_kernels()) {
+  ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs) {
     kf_ = bs.solved_count();
-    kp_ = clip_pcg_padded(kf_);
     t_ = fr.y.cols();
     const int n3 = 3 * bs.markers;
-    vt_.assign_padded(bs.Vt, kp_);
-    v_.assign_padded(bs.V, kp_);
-    u_.assign_padded(bs.DVt, kp_);
-    // Every pass writes whole padded columns before it reads them: no zeroing needed.
-    for (AlignedMatrix* m : {&gt_, &z_, &r_, &y_, &p_, &q_, &w_}) m->resize(kp_, t_);
-    k_.product(u_.data(), kp_, n3, fr.y.data(), n3, t_, gt_.data(), kp_);
-    gt_.map().topRows(kf_).colwise() -= bs.vh;
-    piv_ = clip_pcg_pivots(bs.lambda.data(), kf_, bs.s, t_);
-    piv_.attach(pb_);
-    pb_.s = bs.s;
-    pb_.vt = vt_.data();
-    pb_.u = u_.data();
-    pb_.miss_off = fr.off.data();
-    pb_.miss = fr.missing.data();
+    d_.setup(bs, fr, t_, 1e-9);  // feasibility tolerance of a free weight
+    // The float phase's tolerances are near float rounding (of w = V z, and of the gradient
+    // relative to lambda + 4 s): looser ones (1e-5) left ~50 bounds per window on
+    // bench_blendshape_solve for the double phase to move, and 1.4x the CG iterations.
+    f_.setup(bs, fr, t_, 1e-7);
+    d_.k.product(d_.u.data(), d_.kp, n3, fr.y.data(), n3, t_, d_.g.data(), d_.kp);
+    d_.g.map().topRows(kf_).colwise() -= bs.vh;
+    f_.g.map().bottomRows(f_.kp - kf_).setZero();
+    f_.g.map().topRows(kf_) = d_.g.map().topRows(kf_).cast<float>();
     act_off_.assign(t_ + 1, 0);
     point_at_active();
-    const double w_tol = 1e-9;  // feasibility tolerance of a free weight
-    lo_ = -Eigen::VectorXd::Ones(kp_);
-    hi_ = Eigen::VectorXd::Ones(kp_);
-    lo_.head(kf_) = bs.lo.array() - w_tol;
-    hi_.head(kf_) = bs.hi.array() + w_tol;
+    thr_ = bs_.settings.tolerance * bs_.tau * std::sqrt(double(kf_) * double(t_));
+    grad_tol_ = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
+    grad_tol_f_ = std::max(grad_tol_, 1e-8 * (bs_.lambda.maxCoeff() + 4 * bs_.s));
+    max_it_ = 20 * kf_ + 200;
   }
 
   // The start of the clip solve: the unbounded smoothed clip, exact (one tridiagonal solve per
-  // mode, masks ignored), clamped to the bounds. w: Kf x T and its active set, out. On
+  // mode, masks ignored; in float), clamped to the bounds. w: Kf x T and its active set, out. On
   // bench_blendshape_solve's rig it is closer to the solution than the per-frame bounded
   // solutions (at most 7 outer iterations per window instead of 8) and costs less than they do.
-  void warm_start(Eigen::MatrixXd& w,
-                  Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
+  void warm_start(Eigen::MatrixXd& w, State& state) {
     act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
     act_.clear();
     point_at_active();
-    k_.precondition(pb_, gt_.data(), z_.data());
-    k_.product(v_.data(), kp_, kf_, z_.data(), kp_, t_, w_.data(), kp_);
+    f_.k.precondition(f_.pb, f_.g.data(), f_.z.data());
+    f_.k.product(f_.v.data(), f_.kp, kf_, f_.z.data(), f_.kp, t_, f_.w.data(), f_.kp);
     w.resize(kf_, t_);
     state.resize(kf_, t_);
     const double *lo = bs_.lo.data(), *hi = bs_.hi.data();
     for (Eigen::Index t = 0; t < t_; ++t) {
-      const double* wp = w_.data() + t * kp_;
+      const float* wp = f_.w.data() + t * f_.kp;
       double* wt = w.data() + t * kf_;
       int8_t* st = state.data() + t * kf_;
       for (int i = 0; i < kf_; ++i) {
         const double v = wp[i];
-        st[i] = v <= lo[i] ? -1 : v >= hi[i] ? 1 : 0;
-        wt[i] = v <= lo[i] ? lo[i] : v >= hi[i] ? hi[i] : v;
+        st[i] = static_cast<int8_t>((v >= hi[i]) - (v <= lo[i]));  // lo < hi: one at most
+        wt[i] = std::min(std::max(v, lo[i]), hi[i]);
       }
     }
     // z holds the unbounded solution, whose projection onto the face is the clamped start
@@ -205,90 +243,139 @@ class ClipSolver {
   }
 
   // w: Kf x T warm start, state: its active set; both out. Returns the outer iterations.
-  int solve(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
-            BlendshapeSolveReport& rep) {
-    build_active(state);
-    if (!z_is_unbounded_start_) k_.product(vt_.data(), kp_, kf_, w.data(), kf_, t_, z_.data(), kp_);
+  int solve(Eigen::MatrixXd& w, State& state, BlendshapeSolveReport& rep) {
+    float_phase_ = z_is_unbounded_start_;
     z_is_unbounded_start_ = false;
-    k_.project_onto_face(pb_, z_.data());
+    build_active(state);
+    if (float_phase_) {
+      f_.k.project_onto_face(f_.pb, f_.z.data());
+    } else {
+      d_.k.product(d_.vt.data(), d_.kp, kf_, w.data(), kf_, t_, d_.z.data(), d_.kp);
+      d_.k.project_onto_face(d_.pb, d_.z.data());
+    }
     return iterate(w, state, rep);
   }
 
  private:
-  int iterate(Eigen::MatrixXd& w, Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state,
-              BlendshapeSolveReport& rep) {
-    const double thr = bs_.settings.tolerance * bs_.tau * std::sqrt(double(kf_) * double(t_));
-    const double grad_tol = std::max(100 * bs_.settings.tolerance * bs_.tau, bs_.op[0].grad_tol);
-    const int max_it = 20 * kf_ + 200;
-    // Inexact outer iterations first (the active set is still moving, a rough inner solve is
-    // enough to move it); the loop only ends after a tight solve that changes nothing.
-    bool tight = false;
-    int outer = 0;
-    for (; outer < bs_.settings.max_iterations; ++outer) {
-      rep.inner_iterations += k_.pcg(pb_, gt_.data(), z_.data(), r_.data(), y_.data(), p_.data(),
-                                     q_.data(), thr, tight ? 0.0 : 0.1, max_it);
-      k_.product(v_.data(), kp_, kf_, z_.data(), kp_, t_, w_.data(), kp_);
-      k_.gradient(pb_, gt_.data(), z_.data(), r_.data());
-      mu_.resize(act_off_[t_]);
-      k_.multipliers(pb_, r_.data(), mu_.data());
-      const int changes = k_.changes(pb_, kf_, w_.data(), mu_.data(), lo_.data(), hi_.data(),
-                                     grad_tol, state.data());
-      if (!changes && tight) break;
-      if (!changes) tight = true;
-      if (changes) {
-        build_active(state);
-        k_.project_onto_face(pb_, z_.data());
-      }
+  // One outer iteration in precision Real: the face solve (to 10% of its residual unless tight),
+  // then the primal-dual step. Returns the changes; the state, the active lists and z (moved onto
+  // the new face) follow them.
+  template <class Real>
+  int step(ClipArrays<Real>& a, State& state, bool tight, double grad_tol,
+           BlendshapeSolveReport& rep) {
+    rep.inner_iterations += a.k.pcg(a.pb, a.g.data(), a.z.data(), a.r.data(), a.y.data(),
+                                    a.p.data(), a.q.data(), thr_, tight ? 0.0 : 0.1, max_it_);
+    a.k.product(a.v.data(), a.kp, kf_, a.z.data(), a.kp, t_, a.w.data(), a.kp);
+    a.k.gradient(a.pb, a.g.data(), a.z.data(), a.r.data());
+    a.mu.resize(act_off_[t_]);
+    a.k.multipliers(a.pb, a.r.data(), a.mu.data());
+    const int changes = a.k.changes(a.pb, kf_, a.w.data(), a.mu.data(), a.lo.data(), a.hi.data(),
+                                    static_cast<Real>(grad_tol), state.data());
+    if (changes) {
+      build_active(state);
+      a.k.project_onto_face(a.pb, a.z.data());
     }
-    w.resize(kf_, t_);
-    for (Eigen::Index t = 0; t < t_; ++t)
-      for (int i = 0; i < kf_; ++i)
-        w(i, t) = state(i, t) < 0   ? bs_.lo(i)
-                  : state(i, t) > 0 ? bs_.hi(i)
-                                    : std::clamp(w_(i, t), bs_.lo(i), bs_.hi(i));
-    rep.converged = outer < bs_.settings.max_iterations;
-    return outer + 1;
+    return changes;
   }
 
-  void build_active(const Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>& state) {
+  int iterate(Eigen::MatrixXd& w, State& state, BlendshapeSolveReport& rep) {
+    const int max_outer = bs_.settings.max_iterations;
+    int outer = 0;
+    // Rough solves first (the active set is still moving, a rough inner solve is enough to move
+    // it); the loop only ends after a tight solve that changes nothing.
+    bool tight = false, done = false;
+    if (float_phase_) {
+      // Until a step changes nothing (then a tight solve in double), or the changes stop falling
+      // (rounding could make a bound with a zero multiplier flip back and forth).
+      int last = std::numeric_limits<int>::max();
+      while (outer < max_outer / 2) {
+        ++outer;
+        const int changes = step(f_, state, false, grad_tol_f_, rep);
+        if (!changes) tight = true;
+        if (!changes || changes >= last) break;
+        last = changes;
+      }
+      float_phase_ = false;
+      auto z = d_.z.map();
+      z.bottomRows(d_.kp - kf_).setZero();
+      z.topRows(kf_) = f_.z.map().topRows(kf_).cast<double>();
+      if (!z.allFinite()) z.setZero(), tight = false;  // any point on the face is a start
+      d_.k.project_onto_face(d_.pb, d_.z.data());
+    }
+    while (outer < max_outer) {
+      ++outer;
+      const int changes = step(d_, state, tight, grad_tol_, rep);
+      if (!changes && tight) {
+        done = true;
+        break;
+      }
+      if (!changes) tight = true;
+    }
+    // The last step set the active weights to their bounds (and those it made active lie
+    // beyond theirs), so clamping gives every weight its value.
+    w.resize(kf_, t_);
+    const double *lo = bs_.lo.data(), *hi = bs_.hi.data();
+    for (Eigen::Index t = 0; t < t_; ++t) {
+      const double* wd = d_.w.data() + t * d_.kp;
+      double* wt = w.data() + t * kf_;
+      for (int i = 0; i < kf_; ++i) wt[i] = std::min(std::max(wd[i], lo[i]), hi[i]);
+    }
+    rep.converged = done;
+    return outer;
+  }
+
+  void build_active(const State& state) {
     act_off_.resize(t_ + 1);
     act_.resize(static_cast<size_t>(kf_) * t_);
-    bound_.resize(act_.size());
+    d_.bound.resize(act_.size());
+    if (float_phase_) f_.bound.resize(act_.size());
     int n = 0;
     act_off_[0] = 0;
+    const auto add = [&](int i, int8_t st) {
+      act_[n] = i;
+      const double b = st < 0 ? bs_.lo(i) : bs_.hi(i);
+      d_.bound[n] = b;
+      if (float_phase_) f_.bound[n] = static_cast<float>(b);
+      ++n;
+    };
     for (Eigen::Index t = 0; t < t_; ++t) {
       const int8_t* st = state.data() + t * kf_;
-      for (int i = 0; i < kf_; ++i)
-        if (st[i]) {
-          act_[n] = i;
-          bound_[n++] = st[i] < 0 ? bs_.lo(i) : bs_.hi(i);
+      // Eight states at a time: most are 0 (free).
+      int i0 = 0;
+      for (; i0 + 8 <= kf_; i0 += 8) {
+        uint64_t word;
+        std::memcpy(&word, st + i0, 8);
+        while (word) {
+          const int b = __builtin_ctzll(word) / 8;
+          add(i0 + b, st[i0 + b]);
+          word &= ~(uint64_t{0xff} << (8 * b));
         }
+      }
+      for (int i = i0; i < kf_; ++i)
+        if (st[i]) add(i, st[i]);
       act_off_[t + 1] = n;
     }
     point_at_active();
   }
 
   void point_at_active() {
-    pb_.act_off = act_off_.data();
-    pb_.act = act_.data();
-    pb_.bound = bound_.data();
+    d_.pb.act_off = f_.pb.act_off = act_off_.data();
+    d_.pb.act = f_.pb.act = act_.data();
+    d_.pb.bound = d_.bound.data();
+    f_.pb.bound = f_.bound.data();
   }
 
   const BlendshapeSolver& bs_;
-  const ClipPcgKernels& k_;
-  int kf_ = 0, kp_ = 0;
+  int kf_ = 0;
   Eigen::Index t_ = 0;
-  // Padded copies (kp rows): V', V, (Df V)'; the clip's arrays, kp x T.
-  AlignedMatrix vt_, v_, u_, gt_, z_, r_, y_, p_, q_, w_;
-  ClipPcgPivots piv_;
-  Eigen::VectorXd lo_, hi_;
+  ClipArrays<double> d_;
+  ClipArrays<float> f_;
+  double thr_ = 0, grad_tol_ = 0, grad_tol_f_ = 0;
+  int max_it_ = 0;
   bool z_is_unbounded_start_ = false;  // set by warm_start for solve
-  ClipPcgProblem pb_;
+  bool float_phase_ = false;           // the loop is in float (see above)
   std::vector<int> act_off_, act_;
-  std::vector<double> bound_, mu_;
 };
-
-using State = Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic>;
 
 // Frames per window core of a long clip (see blendshape_solve) and the most context frames.
 constexpr Eigen::Index kWindowFrames = 4096;

@@ -1,12 +1,15 @@
 // The clip PCG kernels against dense Eigen solves of small clips: the product, the pivots, the
 // preconditioner (the unmasked, unbounded clip inverse), the projected CG on a face with masks and
 // active bounds (solution, gradient and multipliers of the KKT system), the active-set step, and
-// the portable and AVX2 builds computing the same bits.
+// the portable, AVX2 and AVX-512 builds computing the same bits; in double and in float, for
+// column lengths fixed at compile time (up to 64 modes) and not.
 #include "rigcast/retarget/clip_pcg.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -111,14 +114,59 @@ struct Clip {
   }
 };
 
+// Clip's problem in precision Real (its own padding; the active and missing lists shared).
+template <class Real>
+struct Typed {
+  using Matrix = Eigen::Matrix<Real, Eigen::Dynamic, Eigen::Dynamic>;
+  int kp;
+  Matrix vt_p, u_p;
+  ClipPcgPivotsT<Real> piv;
+  std::vector<Real> bound;
+  ClipPcgProblemT<Real> pb;
+  explicit Typed(const Clip& c) : kp(clip_pcg_padded<Real>(c.k)) {
+    vt_p = Matrix::Zero(kp, kp);
+    vt_p.topLeftCorner(c.k, c.k) = c.v.transpose().cast<Real>();
+    u_p = Matrix::Zero(kp, 3 * c.n);
+    u_p.topRows(c.k) = c.u.cast<Real>();
+    piv = clip_pcg_pivots<Real>(c.lambda.data(), c.k, c.s, c.t);
+    piv.attach(pb);
+    pb.s = static_cast<Real>(c.s);
+    pb.vt = vt_p.data();
+    pb.u = u_p.data();
+    bound.assign(c.bound.begin(), c.bound.end());
+    pb.act_off = c.act_off.data();
+    pb.act = c.act.data();
+    pb.bound = bound.data();
+    pb.miss_off = c.miss_off.data();
+    pb.miss = c.miss.data();
+  }
+  // Padded kp x T from K x T, and the K x T part back in double.
+  Matrix pad(const Eigen::MatrixXd& a) const {
+    Matrix p = Matrix::Zero(kp, a.cols());
+    p.topRows(a.rows()) = a.cast<Real>();
+    return p;
+  }
+  Eigen::VectorXd flat(const Matrix& padded, int k) const {
+    Eigen::MatrixXd a = padded.topRows(k).template cast<double>();
+    return Eigen::Map<const Eigen::VectorXd>(a.data(), a.size());
+  }
+};
+
+template <class Real>
+std::vector<const ClipPcgKernelsT<Real>*> typed_builds() {
+  return {&clip_pcg_portable_kernels<Real>(), &clip_pcg_avx2_kernels<Real>(),
+          &clip_pcg_avx512_kernels<Real>()};
+}
+
 std::vector<const ClipPcgKernels*> builds() {
   return {&clip_pcg_portable_kernels(), &clip_pcg_avx2_kernels(), &clip_pcg_avx512_kernels()};
 }
 
 // Whether every build computed the same bits.
-void expect_same_bits(const std::vector<Eigen::MatrixXd>& m) {
+template <class M>
+void expect_same_bits(const std::vector<M>& m) {
   for (size_t b = 1; b < m.size(); ++b)
-    EXPECT_EQ(std::memcmp(m[0].data(), m[b].data(), m[0].size() * sizeof(double)), 0)
+    EXPECT_EQ(std::memcmp(m[0].data(), m[b].data(), m[0].size() * sizeof(m[0](0))), 0)
         << "build " << b << " differs from the portable build";
 }
 
@@ -263,9 +311,106 @@ TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
   }
 }
 
+// The face problem of a random clip, solved densely: z (K T) and the multipliers l of
+// [H C'; C 0] [z; l] = [g; b]; g: K x T.
+struct DenseFace {
+  Eigen::MatrixXd h, g;
+  Eigen::VectorXd sol;
+  int nz = 0, na = 0;
+  DenseFace(const Clip& c, unsigned seed) {
+    h = c.hessian(true);
+    na = static_cast<int>(c.act.size()), nz = c.k * c.t;
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nz + na, nz + na);
+    kkt.topLeftCorner(nz, nz) = h;
+    Eigen::VectorXd rhs(nz + na);
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> normal(0, 1);
+    g.resize(c.k, c.t);
+    for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = normal(rng);
+    rhs.head(nz) = Eigen::Map<const Eigen::VectorXd>(g.data(), nz);
+    for (int f = 0, j = 0; f < c.t; ++f)
+      for (auto [i, b] : c.active[f]) {
+        kkt.block(nz + j, c.k * f, 1, c.k) = c.v.row(i);
+        kkt.block(c.k * f, nz + j, c.k, 1) = c.v.row(i).transpose();
+        rhs(nz + j++) = b;
+      }
+    sol = kkt.partialPivLu().solve(rhs);
+  }
+};
+
+// Every build of precision Real solves the face problem (to tol, relative to the solution's
+// size) with the same bits.
+template <class Real>
+void expect_face_solved(const Clip& c, const DenseFace& d, double tol, double thr) {
+  const Typed<Real> ty(c);
+  using Matrix = typename Typed<Real>::Matrix;
+  const double scale = d.sol.head(d.nz).cwiseAbs().maxCoeff();
+  std::vector<Matrix> zs;
+  for (const ClipPcgKernelsT<Real>* kb : typed_builds<Real>()) {
+    const Matrix gp = ty.pad(d.g);
+    Matrix z = Matrix::Zero(ty.kp, c.t), r(ty.kp, c.t), y(ty.kp, c.t), p(ty.kp, c.t), q(ty.kp, c.t),
+           grad(ty.kp, c.t);
+    kb->project_onto_face(ty.pb, z.data());
+    const int it =
+        kb->pcg(ty.pb, gp.data(), z.data(), r.data(), y.data(), p.data(), q.data(), thr, 0.0, 1000);
+    EXPECT_GT(it, 0);
+    EXPECT_LE((ty.flat(z, c.k) - d.sol.head(d.nz)).cwiseAbs().maxCoeff(), tol * scale)
+        << "k " << c.k << ", " << sizeof(Real) << "-byte reals";
+    if (ty.kp > c.k) {
+      EXPECT_EQ(z.bottomRows(ty.kp - c.k).cwiseAbs().maxCoeff(), Real(0));
+    }
+    kb->gradient(ty.pb, gp.data(), z.data(), grad.data());
+    std::vector<Real> mu(d.na);
+    kb->multipliers(ty.pb, grad.data(), mu.data());
+    double worst = 0;
+    for (int j = 0; j < d.na; ++j) worst = std::max(worst, std::abs(mu[j] + d.sol(d.nz + j)));
+    EXPECT_LE(worst, tol * 10 * d.sol.tail(d.na).cwiseAbs().maxCoeff()) << "multipliers";
+    zs.push_back(z);
+  }
+  expect_same_bits(zs);
+}
+
+TEST(ClipPcg, FloatBuildsSolveTheFaceProblemToFloatPrecision) {
+  for (int k : {7, 52, 70}) {  // 16 and 64 floats per column (fixed), 80 (not)
+    Clip c(k, 3, 6, 0.9, 20 + k);
+    const DenseFace d(c, 30 + k);
+    expect_face_solved<float>(c, d, 2e-5, 1e-6);
+  }
+}
+
+TEST(ClipPcg, DoubleBuildsSolveTheFaceProblemForEveryColumnLength) {
+  for (int k : {12, 52, 64, 70}) {  // 16, 56, 64 doubles per column (fixed), 72 (not)
+    Clip c(k, 3, 6, 0.9, 40 + k);
+    const DenseFace d(c, 50 + k);
+    expect_face_solved<double>(c, d, 1e-10, 1e-13);
+  }
+}
+
+TEST(ClipPcg, FloatProductEqualsEigen) {
+  std::mt19937 rng(6);
+  std::normal_distribution<float> normal(0, 1);
+  for (int rows : {16, 64, 80})
+    for (int inner : {1, 52, 99}) {
+      Eigen::MatrixXf a(rows, inner), x(inner, 3);
+      for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(rng);
+      for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = normal(rng);
+      const Eigen::MatrixXd expected = a.cast<double>() * x.cast<double>();
+      std::vector<Eigen::MatrixXf> got;
+      for (const ClipPcgKernelsT<float>* kb : typed_builds<float>()) {
+        Eigen::MatrixXf y(rows, 3);
+        kb->product(a.data(), rows, inner, x.data(), inner, 3, y.data(), rows);
+        EXPECT_LE((y.cast<double>() - expected).cwiseAbs().maxCoeff(), 1e-6 * inner);
+        got.push_back(y);
+      }
+      expect_same_bits(got);
+    }
+}
+
 TEST(ClipPcg, WidestBuildIsChosenWhereTheCpuHasIt) {
   if (clip_pcg_avx512_available()) {
     EXPECT_EQ(&clip_pcg_kernels(), &clip_pcg_avx512_kernels());
+    EXPECT_EQ(&clip_pcg_kernels<float>(), &clip_pcg_avx512_kernels<float>());
+    EXPECT_NE(&clip_pcg_avx512_kernels<float>(), &clip_pcg_portable_kernels<float>());
     EXPECT_NE(&clip_pcg_avx512_kernels(), &clip_pcg_portable_kernels());
   } else if (clip_pcg_avx2_available()) {
     EXPECT_EQ(&clip_pcg_kernels(), &clip_pcg_avx2_kernels());
