@@ -47,6 +47,8 @@ template <class R>
 using vec = typename Simd<R>::vec;
 
 #define RIGCAST_INLINE [[gnu::always_inline]] inline
+// The loops over a column: with its length fixed (see Clip) they unroll completely.
+#define RIGCAST_UNROLL _Pragma("GCC unroll 8")
 
 template <class R>
 RIGCAST_INLINE vec<R> ld(const R* p) {
@@ -99,6 +101,7 @@ struct Acc {
 template <class R>
 RIGCAST_INLINE R dot(const R* a, const R* b, int kp) {
   Acc<R> s;
+  RIGCAST_UNROLL
   for (int j = 0; j < kp; j += L<R>) s.add(a + j, b + j);
   return s.sum();
 }
@@ -107,6 +110,7 @@ RIGCAST_INLINE R dot(const R* a, const R* b, int kp) {
 template <class R>
 RIGCAST_INLINE void axpy(R c, const R* v, R* x, int kp) {
   const vec<R> cv = splat(c);
+  RIGCAST_UNROLL
   for (int j = 0; j < kp; j += W<R>) st(x + j, ld(x + j) + cv * ld(v + j));
 }
 
@@ -116,6 +120,7 @@ RIGCAST_INLINE void axpy(R c, const R* v, R* x, int kp) {
 template <class R, int N, bool kBound>
 RIGCAST_INLINE void project_rows(const R* const* v, const R* b, R* x, int kp) {
   Acc<R> acc[N];
+  RIGCAST_UNROLL
   for (int j = 0; j < kp; j += L<R>) {
 #pragma GCC unroll 8
     for (int a = 0; a < N; ++a) acc[a].add(v[a] + j, x + j);
@@ -123,6 +128,7 @@ RIGCAST_INLINE void project_rows(const R* const* v, const R* b, R* x, int kp) {
   R c[N];
 #pragma GCC unroll 8
   for (int a = 0; a < N; ++a) c[a] = kBound ? b[a] - acc[a].sum() : -acc[a].sum();
+  RIGCAST_UNROLL
   for (int j = 0; j < kp; j += W<R>) {
     vec<R> xj = ld(x + j);
 #pragma GCC unroll 8
@@ -229,10 +235,12 @@ struct Clip : ColumnLength<KP> {
     const vec<R> sv = splat(s);
     if (t > 0 && t + 1 < frames) {
       const R *xp = col(x, t - 1), *xn = col(x, t + 1);
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w)
         st(out + j, ld(d + j) * ld(xt + j) - sv * ld(xp + j) - sv * ld(xn + j));
     } else {
       const R* xo = col(x, t == 0 ? 1 : t - 1);
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(out + j, ld(d + j) * ld(xt + j) - sv * ld(xo + j));
     }
     for (int i = pb.miss_off[t]; i < pb.miss_off[t + 1]; ++i)
@@ -247,11 +255,13 @@ struct Clip : ColumnLength<KP> {
     R* yt = col(y, t);
     const R* rt = col(r, t);
     if (t == 0) {
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(yt + j, ld(rt + j));
       return;
     }
     const R *yp = col(y, t - 1), *mp = m(t - 1);
     const vec<R> sv = splat(s);
+    RIGCAST_UNROLL
     for (int j = 0; j < kp; j += w) st(yt + j, ld(rt + j) + sv * (ld(mp + j) * ld(yp + j)));
   }
 
@@ -261,6 +271,7 @@ struct Clip : ColumnLength<KP> {
     {
       R* yt = col(y, frames - 1);
       const R* mt = m(frames - 1);
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(yt + j, ld(mt + j) * ld(yt + j));
     }
     double ry = 0;
@@ -268,6 +279,7 @@ struct Clip : ColumnLength<KP> {
       R* yt = col(y, t);
       R* yn = col(y, t + 1);
       const R* mt = m(t);
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(yt + j, ld(mt + j) * (ld(yt + j) + sv * ld(yn + j)));
       project(yn, t + 1);  // no longer needed unprojected
       ry += dot(col(r, t + 1), yn, kp);
@@ -298,6 +310,7 @@ int pcg(const ClipPcgProblemT<R>& pb, const R* g, R* z, R* r, R* y, R* p, R* q, 
     R* rt = c.col(r, t);
     c.apply(z, t, rt);
     const R* gt = c.col(g, t);
+    RIGCAST_UNROLL
     for (int j = 0; j < kp; j += w) st(rt + j, ld(gt + j) - ld(rt + j));
     c.project(rt, t);
     rr += dot(rt, rt, kp);
@@ -314,9 +327,11 @@ int pcg(const ClipPcgProblemT<R>& pb, const R* g, R* z, R* r, R* y, R* p, R* q, 
     R* pt = c.col(p, t);
     const R* yt = c.col(y, t);
     if (first) {
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(pt + j, ld(yt + j));
     } else {
       const vec<R> bv = splat(static_cast<R>(beta));
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) st(pt + j, ld(yt + j) + bv * ld(pt + j));
     }
   };
@@ -341,6 +356,7 @@ int pcg(const ClipPcgProblemT<R>& pb, const R* g, R* z, R* r, R* y, R* p, R* q, 
     for (int64_t t = 0; t < frames; ++t) {
       R *zt = c.col(z, t), *rt = c.col(r, t);
       const R *pt = c.col(p, t), *qt = c.col(q, t);
+      RIGCAST_UNROLL
       for (int j = 0; j < kp; j += w) {
         st(zt + j, ld(zt + j) + av * ld(pt + j));
         st(rt + j, ld(rt + j) - av * ld(qt + j));
@@ -364,6 +380,7 @@ void gradient(const ClipPcgProblemT<R>& pb, const R* g, const R* z, R* out) {
     R* ot = c.col(out, t);
     c.apply(z, t, ot);
     const R* gt = c.col(g, t);
+    RIGCAST_UNROLL
     for (int j = 0; j < c.kp; j += W<R>) st(ot + j, ld(ot + j) - ld(gt + j));
   }
 }
@@ -398,6 +415,7 @@ int changes(const ClipPcgProblemT<R>& pb, int kf, R* w, const R* mu, const R* lo
     const int a0 = pb.act_off[t], a1 = pb.act_off[t + 1];
     for (int j = a0; j < a1; ++j) wt[pb.act[j]] = pb.bound[j];
     typename Simd<R>::veci out = {};
+    RIGCAST_UNROLL
     for (int j = 0; j < c.kp; j += W<R>)
       out |= (ld(wt + j) < ld(lo + j)) | (ld(wt + j) > ld(hi + j));
     int64_t any = 0;
@@ -477,6 +495,7 @@ void product(const R* a, int rows, int inner, const R* x, int64_t ldx, int64_t c
 }
 
 #undef RIGCAST_INLINE
+#undef RIGCAST_UNROLL
 
 // The entry points: each dispatches on the column length once per call.
 template <class R>
