@@ -31,8 +31,11 @@ std::string str(Eigen::Index v) { return std::to_string(v); }
 // residual (and hence its contribution to Df' r) is exactly zero; and the missing markers per
 // frame.
 struct Frames {
-  Eigen::Index first = 0;    // clip frame of column 0 (for messages)
-  Eigen::MatrixXd y;         // 3N x T
+  Eigen::Index first = 0;  // clip frame of column 0 (for messages)
+  // 3N x T: the clip's columns themselves, or (with markers missing) a copy in which the missing
+  // samples are set to the offset, so that their residual is zero.
+  Eigen::Map<const Eigen::MatrixXd> y{nullptr, 0, 0};
+  Eigen::MatrixXd copy;
   std::vector<int> off;      // T + 1 offsets into `missing`
   std::vector<int> missing;  // marker indices
   std::span<const int> of(Eigen::Index t) const {
@@ -40,34 +43,41 @@ struct Frames {
   }
 };
 
-Status prepare_frames(const BlendshapeSolver& bs, const Eigen::Ref<const Eigen::MatrixXd>& targets,
-                      Frames& fr) {
+// Frames [first, first + frames) of targets (3N x T); fr.y may point into targets, which must
+// outlive its use.
+Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets,
+                      Eigen::Index first, Eigen::Index frames, Frames& fr) {
   const int n = bs.markers;
   if (targets.rows() != 3 * n)
     return InvalidInput("targets: expected 3N rows = " + str(3 * n) + " (N = " + str(n) +
                         " markers, as in D), found " + str(targets.rows()));
-  const Eigen::Index frames = targets.cols();
-  fr.y = targets;
+  const double* cols = targets.data() + first * targets.rows();
   fr.off.assign(frames + 1, 0);
   fr.missing.clear();
   for (Eigen::Index t = 0; t < frames; ++t) {
     for (int m = 0; m < n; ++m) {
       bool missing = false;
       for (int c = 0; c < 3; ++c) {
-        const double v = targets(3 * m + c, t);
+        const double v = cols[t * 3 * n + 3 * m + c];
         if (std::isinf(v))
           return InvalidInput("targets: frame " + str(fr.first + t) + ", marker " + str(m) +
                               ": coordinate " + str(c) +
                               " is infinite (expected finite mm, or NaN for missing)");
         missing |= std::isnan(v);
       }
-      if (missing) {
-        fr.missing.push_back(m);
-        for (int c = 0; c < 3; ++c) fr.y(3 * m + c, t) = bs.offset(3 * m + c);
-      }
+      if (missing) fr.missing.push_back(m);
     }
     fr.off[t + 1] = static_cast<int>(fr.missing.size());
   }
+  if (fr.missing.empty()) {
+    new (&fr.y) Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames);
+    return Status::Ok();
+  }
+  fr.copy = targets.middleCols(first, frames);
+  for (Eigen::Index t = 0; t < frames; ++t)
+    for (int m : fr.of(t))
+      for (int c = 0; c < 3; ++c) fr.copy(3 * m + c, t) = bs.offset(3 * m + c);
+  new (&fr.y) Eigen::Map<const Eigen::MatrixXd>(fr.copy.data(), 3 * n, frames);
   return Status::Ok();
 }
 
@@ -867,7 +877,7 @@ Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, E
                    Eigen::Index n, Eigen::MatrixXd& w, BlendshapeSolveReport& rep) {
   Frames fr;
   fr.first = first;
-  RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets.middleCols(first, n), fr));
+  RIGCAST_RETURN_IF_ERROR(prepare_frames(bs, targets, first, n, fr));
   Eigen::Matrix<int8_t, Eigen::Dynamic, Eigen::Dynamic> state;
   int iterations = 0;
   const bool coupled = bs.s > 0 && n > 1;
