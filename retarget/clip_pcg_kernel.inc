@@ -46,9 +46,27 @@ constexpr int L = 64 / sizeof(R);  // lanes per sum, and the column padding
 template <class R>
 using vec = typename Simd<R>::vec;
 
-#define RIGCAST_INLINE [[gnu::always_inline]] inline
+// Sanitized builds keep one, runtime, column length, rolled loops and the compiler's own inlining:
+// instrumented, the eight fixed lengths of each kernel took GCC and Clang over 10 minutes per unit.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_UNDEFINED__)
+#define RIGCAST_CLIP_PCG_FIXED 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(undefined_behavior_sanitizer)
+#define RIGCAST_CLIP_PCG_FIXED 0
+#endif
+#endif
+#ifndef RIGCAST_CLIP_PCG_FIXED
+#define RIGCAST_CLIP_PCG_FIXED 1
+#endif
+
 // The loops over a column: with its length fixed (see Clip) they unroll completely.
+#if RIGCAST_CLIP_PCG_FIXED
+#define RIGCAST_INLINE [[gnu::always_inline]] inline
 #define RIGCAST_UNROLL _Pragma("GCC unroll 8")
+#else
+#define RIGCAST_INLINE inline
+#define RIGCAST_UNROLL
+#endif
 
 template <class R>
 RIGCAST_INLINE vec<R> ld(const R* p) {
@@ -195,7 +213,7 @@ struct Kp {
 // f(Kp<kp>()) for the column lengths of up to 64 modes, f(Kp<0>()) for longer ones.
 template <class R, int K = L<R>, class F>
 RIGCAST_INLINE auto with_kp(int kp, const F& f) {
-  if constexpr (K > 64) {
+  if constexpr (K > 64 || !RIGCAST_CLIP_PCG_FIXED) {
     return f(Kp<0>());
   } else {
     if (kp == K) return f(Kp<K>());
@@ -496,33 +514,35 @@ void product(const R* a, int rows, int inner, const R* x, int64_t ldx, int64_t c
 
 #undef RIGCAST_INLINE
 #undef RIGCAST_UNROLL
+#undef RIGCAST_CLIP_PCG_FIXED
 
 // The entry points: each dispatches on the column length once per call.
 template <class R>
 struct Entry {
   using P = ClipPcgProblemT<R>;
   static double precondition(const P& pb, const R* r, R* y) {
-    return with_kp<R>(pb.kp, [&](auto k) { return ::rigcast::precondition<R, k.value>(pb, r, y); });
+    return with_kp<R>(
+        pb.kp, [&](auto k) { return ::rigcast::precondition<R, decltype(k)::value>(pb, r, y); });
   }
   static int pcg(const P& pb, const R* g, R* z, R* r, R* y, R* p, R* q, double thr, double rel,
                  int max_it) {
     return with_kp<R>(pb.kp, [&](auto k) {
-      return ::rigcast::pcg<R, k.value>(pb, g, z, r, y, p, q, thr, rel, max_it);
+      return ::rigcast::pcg<R, decltype(k)::value>(pb, g, z, r, y, p, q, thr, rel, max_it);
     });
   }
   static void gradient(const P& pb, const R* g, const R* z, R* out) {
-    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::gradient<R, k.value>(pb, g, z, out); });
+    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::gradient<R, decltype(k)::value>(pb, g, z, out); });
   }
   static void project_onto_face(const P& pb, R* z) {
-    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::project_onto_face<R, k.value>(pb, z); });
+    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::project_onto_face<R, decltype(k)::value>(pb, z); });
   }
   static void multipliers(const P& pb, const R* r, R* mu) {
-    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::multipliers<R, k.value>(pb, r, mu); });
+    with_kp<R>(pb.kp, [&](auto k) { ::rigcast::multipliers<R, decltype(k)::value>(pb, r, mu); });
   }
   static int changes(const P& pb, int kf, R* w, const R* mu, const R* lo, const R* hi, R grad_tol,
                      int8_t* state) {
     return with_kp<R>(pb.kp, [&](auto k) {
-      return ::rigcast::changes<R, k.value>(pb, kf, w, mu, lo, hi, grad_tol, state);
+      return ::rigcast::changes<R, decltype(k)::value>(pb, kf, w, mu, lo, hi, grad_tol, state);
     });
   }
 };
