@@ -237,20 +237,21 @@ TEST(ClipPcg, PreconditionerIsTheUnmaskedUnboundedClipInverse) {
   }
 }
 
-TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
-  for (unsigned seed : {1u, 2u, 3u}) {
-    Clip c(7, 3, 11, 0.9, seed);
-    c.missing[2] = {0, 1, 2};  // 9 masked rows: more than one group of 8
-    c.build();
-    // Dense KKT: [H C'; C 0] [z; l] = [g; b], C the active rows of V per frame.
-    const Eigen::MatrixXd h = c.hessian(true);
-    const int na = static_cast<int>(c.act.size()), nz = c.k * c.t;
+// The face problem of a random clip, solved densely: z (K T) and the multipliers l of
+// [H C'; C 0] [z; l] = [g; b]; g: K x T.
+struct DenseFace {
+  Eigen::MatrixXd h, g;
+  Eigen::VectorXd sol;
+  int nz = 0, na = 0;
+  DenseFace(const Clip& c, unsigned seed) {
+    h = c.hessian(true);
+    na = static_cast<int>(c.act.size()), nz = c.k * c.t;
     Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nz + na, nz + na);
     kkt.topLeftCorner(nz, nz) = h;
     Eigen::VectorXd rhs(nz + na);
-    std::mt19937 rng(seed + 10);
+    std::mt19937 rng(seed);
     std::normal_distribution<double> normal(0, 1);
-    Eigen::MatrixXd g(c.k, c.t);
+    g.resize(c.k, c.t);
     for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = normal(rng);
     rhs.head(nz) = Eigen::Map<const Eigen::VectorXd>(g.data(), nz);
     for (int f = 0, j = 0; f < c.t; ++f)
@@ -259,7 +260,20 @@ TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
         kkt.block(c.k * f, nz + j, c.k, 1) = c.v.row(i).transpose();
         rhs(nz + j++) = b;
       }
-    const Eigen::VectorXd sol = kkt.fullPivLu().solve(rhs);
+    sol = kkt.partialPivLu().solve(rhs);
+  }
+};
+
+TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    Clip c(7, 3, 11, 0.9, seed);
+    c.missing[2] = {0, 1, 2};  // 9 masked rows: more than one group of 8
+    c.build();
+    const DenseFace d(c, seed + 10);
+    const Eigen::MatrixXd& h = d.h;
+    const Eigen::MatrixXd& g = d.g;
+    const Eigen::VectorXd& sol = d.sol;
+    const int na = d.na, nz = d.nz;
     std::vector<Eigen::MatrixXd> zs;
     for (const ClipPcgKernels* kb : builds()) {
       const Eigen::MatrixXd gp = c.pad(g);
@@ -273,7 +287,8 @@ TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
       EXPECT_EQ(z.bottomRows(c.kp - c.k).cwiseAbs().maxCoeff(), 0.0);
       // The gradient H z - g = -C' l, so the multipliers are -l.
       kb->gradient(c.pb, gp.data(), z.data(), grad.data());
-      EXPECT_LE((c.flat(grad) - (h * sol.head(nz) - rhs.head(nz))).cwiseAbs().maxCoeff(), 1e-9);
+      const Eigen::Map<const Eigen::VectorXd> gf(g.data(), nz);
+      EXPECT_LE((c.flat(grad) - (h * sol.head(nz) - gf)).cwiseAbs().maxCoeff(), 1e-9);
       std::vector<double> mu(na);
       kb->multipliers(c.pb, grad.data(), mu.data());
       for (int j = 0; j < na; ++j) EXPECT_NEAR(mu[j], -sol(nz + j), 1e-9) << "active " << j;
@@ -310,33 +325,6 @@ TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
     w(3, 0) = 1.5, w(0, 1) = -0.2;
   }
 }
-
-// The face problem of a random clip, solved densely: z (K T) and the multipliers l of
-// [H C'; C 0] [z; l] = [g; b]; g: K x T.
-struct DenseFace {
-  Eigen::MatrixXd h, g;
-  Eigen::VectorXd sol;
-  int nz = 0, na = 0;
-  DenseFace(const Clip& c, unsigned seed) {
-    h = c.hessian(true);
-    na = static_cast<int>(c.act.size()), nz = c.k * c.t;
-    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nz + na, nz + na);
-    kkt.topLeftCorner(nz, nz) = h;
-    Eigen::VectorXd rhs(nz + na);
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> normal(0, 1);
-    g.resize(c.k, c.t);
-    for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = normal(rng);
-    rhs.head(nz) = Eigen::Map<const Eigen::VectorXd>(g.data(), nz);
-    for (int f = 0, j = 0; f < c.t; ++f)
-      for (auto [i, b] : c.active[f]) {
-        kkt.block(nz + j, c.k * f, 1, c.k) = c.v.row(i);
-        kkt.block(c.k * f, nz + j, c.k, 1) = c.v.row(i).transpose();
-        rhs(nz + j++) = b;
-      }
-    sol = kkt.partialPivLu().solve(rhs);
-  }
-};
 
 // Every build of precision Real solves the face problem (to tol, relative to the solution's
 // size) with the same bits.
