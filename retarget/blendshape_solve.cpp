@@ -135,8 +135,6 @@ class AlignedMatrix {
   Real* data() { return p_.get(); }
   const Real* data() const { return p_.get(); }
   Eigen::Map<Matrix> map() { return {p_.get(), rows_, cols_}; }
-  Eigen::Map<const Matrix> map() const { return {p_.get(), rows_, cols_}; }
-  Real operator()(Eigen::Index i, Eigen::Index j) const { return p_.get()[i + j * rows_]; }
 
  private:
   struct Free {

@@ -556,14 +556,11 @@ constexpr ClipPcgKernelsT<R> table() {
 
 }  // namespace
 
-#ifndef RIGCAST_CLIP_PCG_BUILD_DEFINED
-#define RIGCAST_CLIP_PCG_BUILD_DEFINED
 // One build's tables, both precisions.
 struct ClipPcgBuild {
   ClipPcgKernelsT<double> d;
   ClipPcgKernelsT<float> f;
 };
-#endif
 
 extern const ClipPcgBuild RIGCAST_CLIP_PCG_TABLE;
 const ClipPcgBuild RIGCAST_CLIP_PCG_TABLE = {table<double>(), table<float>()};
