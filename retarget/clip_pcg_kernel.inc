@@ -4,7 +4,9 @@
 // only, no inline functions with external linkage (Eigen, the standard library), so the linker
 // cannot mix the builds up. Every operation is elementwise and every reduction has a fixed order
 // (no FMA in any build), so all builds compute the same bits.
+#include <cstddef>
 #include <cstdint>
+#include <utility>
 
 #include "rigcast/retarget/clip_pcg.h"
 
@@ -81,13 +83,32 @@ RIGCAST_INLINE vec<R> splat(R x) {
   return vec<R>{} + x;
 }
 
-// Pairwise sum of l[0..n), adjacent lanes first.
+// Vectors of n lanes, and their sum by halves: lanes i and i + n/2 first (the adds SIMD does).
 template <class R, int n>
-RIGCAST_INLINE R pairwise(const R* l) {
+struct Lanes {
+  typedef R type __attribute__((vector_size(n * sizeof(R))));
+};
+template <class R, int n, size_t... I>
+RIGCAST_INLINE typename Lanes<R, n / 2>::type low_half(typename Lanes<R, n>::type v,
+                                                      std::index_sequence<I...>) {
+  return __builtin_shufflevector(v, v, I...);
+}
+template <class R, int n, size_t... I>
+RIGCAST_INLINE typename Lanes<R, n / 2>::type high_half(typename Lanes<R, n>::type v,
+                                                       std::index_sequence<I...>) {
+  return __builtin_shufflevector(v, v, (I + n / 2)...);
+}
+template <class R, int n>
+RIGCAST_INLINE typename Lanes<R, n / 2>::type fold(typename Lanes<R, n>::type v) {
+  return low_half<R, n>(v, std::make_index_sequence<n / 2>()) +
+         high_half<R, n>(v, std::make_index_sequence<n / 2>());
+}
+template <class R, int n>
+RIGCAST_INLINE R halves(typename Lanes<R, n>::type v) {
   if constexpr (n == 1) {
-    return l[0];
+    return v[0];
   } else {
-    return pairwise<R, n / 2>(l) + pairwise<R, n / 2>(l + n / 2);
+    return halves<R, n / 2>(fold<R, n>(v));
   }
 }
 
@@ -100,18 +121,13 @@ struct Acc {
   RIGCAST_INLINE void add(const R* a, const R* b) {
     for (int q = 0; q < kParts; ++q) p[q] += ld(a + W<R> * q) * ld(b + W<R> * q);
   }
-  // Lanes i and i + L/2 first, then pairwise.
+  // By halves of the L lanes (64 bytes: in two vectors of 32, or one of 64).
   RIGCAST_INLINE R sum() const {
-    constexpr int h = L<R> / 2;
-    R l[h];
-    for (int i = 0; i < h; ++i) {
-      if constexpr (kParts == 1) {
-        l[i] = p[0][i] + p[0][i + h];
-      } else {
-        l[i] = p[0][i] + p[1][i];
-      }
+    if constexpr (kParts == 1) {
+      return halves<R, L<R> / 2>(fold<R, L<R>>(p[0]));
+    } else {
+      return halves<R, L<R> / 2>(p[0] + p[1]);
     }
-    return pairwise<R, h>(l);
   }
 };
 
