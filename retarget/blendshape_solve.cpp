@@ -277,10 +277,11 @@ class ClipSolver {
     a.k.gradient(a.pb, a.g.data(), a.z.data(), a.r.data());
     a.mu.resize(act_off_[t_]);
     a.k.multipliers(a.pb, a.r.data(), a.mu.data());
+    changed_.resize(t_);
     const int changes = a.k.changes(a.pb, kf_, a.w.data(), a.mu.data(), a.lo.data(), a.hi.data(),
-                                    static_cast<Real>(grad_tol), state.data());
+                                    static_cast<Real>(grad_tol), state.data(), changed_.data());
     if (changes) {
-      build_active(state);
+      build_active(state, changed_.data());
       a.k.project_onto_face(a.pb, a.z.data());
     }
     return changes;
@@ -332,7 +333,15 @@ class ClipSolver {
     return outer;
   }
 
-  void build_active(const State& state) {
+  // The active lists (act_off_, act_, the bounds) from the state. With `changed` (T, from the
+  // changes kernel) only the changed frames are read from the state; the lists of the others are
+  // copied over from the previous ones, a run at a time (after the first steps few frames change).
+  void build_active(const State& state, const uint8_t* changed = nullptr) {
+    std::swap(act_off_, prev_off_);
+    std::swap(act_, prev_act_);
+    std::swap(d_.bound, prev_dbound_);
+    std::swap(f_.bound, prev_fbound_);
+    if (!changed || prev_off_.size() != static_cast<size_t>(t_ + 1)) changed = nullptr;
     act_off_.resize(t_ + 1);
     act_.resize(static_cast<size_t>(kf_) * t_);
     d_.bound.resize(act_.size());
@@ -346,7 +355,18 @@ class ClipSolver {
       if (float_phase_) f_.bound[n] = static_cast<float>(b);
       ++n;
     };
-    for (Eigen::Index t = 0; t < t_; ++t) {
+    for (Eigen::Index t = 0; t < t_;) {
+      if (changed && !changed[t]) {
+        Eigen::Index e = t + 1;
+        while (e < t_ && !changed[e]) ++e;
+        const int a = prev_off_[t], len = prev_off_[e] - a;
+        std::copy_n(prev_act_.begin() + a, len, act_.begin() + n);
+        std::copy_n(prev_dbound_.begin() + a, len, d_.bound.begin() + n);
+        if (float_phase_) std::copy_n(prev_fbound_.begin() + a, len, f_.bound.begin() + n);
+        for (; t < e; ++t) act_off_[t + 1] = prev_off_[t + 1] - a + n;
+        n += len;
+        continue;
+      }
       const int8_t* st = state.data() + t * kf_;
       // Eight states at a time: most are 0 (free).
       int i0 = 0;
@@ -361,7 +381,7 @@ class ClipSolver {
       }
       for (int i = i0; i < kf_; ++i)
         if (st[i]) add(i, st[i]);
-      act_off_[t + 1] = n;
+      act_off_[++t] = n;
     }
     point_at_active();
   }
@@ -383,6 +403,11 @@ class ClipSolver {
   bool z_is_unbounded_start_ = false;  // set by warm_start for solve
   bool float_phase_ = false;           // the loop is in float (see above)
   std::vector<int> act_off_, act_;
+  std::vector<uint8_t> changed_;  // T: the frames the last step changed
+  // The lists before the last build_active (swapped with the current ones, so no allocation).
+  std::vector<int> prev_off_, prev_act_;
+  std::vector<double> prev_dbound_;
+  std::vector<float> prev_fbound_;
 };
 
 // Frames per window core of a long clip (see blendshape_solve) and the most context frames.

@@ -95,9 +95,10 @@ struct ClipPcgKernelsT {
   // (state -1 / 1), an active one whose multiplier mu (as from `multipliers`) exceeds grad_tol
   // the wrong way becomes free (0). w: kp x T (the weights V z; the active ones are set to their
   // bounds); lo, hi: kp, the bounds widened by the feasibility tolerance (padding: -1, 1); state:
-  // kf x T. Returns the changes.
+  // kf x T; changed: T, out, 1 for the frames whose state changed, 0 for the others. Returns the
+  // changes.
   int (*changes)(const Problem& pb, int kf, Real* w, const Real* mu, const Real* lo, const Real* hi,
-                 Real grad_tol, int8_t* state);
+                 Real grad_tol, int8_t* state, uint8_t* changed);
 };
 using ClipPcgKernels = ClipPcgKernelsT<double>;
 

@@ -90,12 +90,12 @@ struct Lanes {
 };
 template <class R, int n, size_t... I>
 RIGCAST_INLINE typename Lanes<R, n / 2>::type low_half(typename Lanes<R, n>::type v,
-                                                      std::index_sequence<I...>) {
+                                                       std::index_sequence<I...>) {
   return __builtin_shufflevector(v, v, I...);
 }
 template <class R, int n, size_t... I>
 RIGCAST_INLINE typename Lanes<R, n / 2>::type high_half(typename Lanes<R, n>::type v,
-                                                       std::index_sequence<I...>) {
+                                                        std::index_sequence<I...>) {
   return __builtin_shufflevector(v, v, (I + n / 2)...);
 }
 template <class R, int n>
@@ -438,10 +438,11 @@ void multipliers(const ClipPcgProblemT<R>& pb, const R* r, R* mu) {
 
 template <class R, int KP>
 int changes(const ClipPcgProblemT<R>& pb, int kf, R* w, const R* mu, const R* lo, const R* hi,
-            R grad_tol, int8_t* state) {
+            R grad_tol, int8_t* state, uint8_t* changed) {
   const Clip<R, KP> c(pb);
   int n = 0;
   for (int64_t t = 0; t < c.frames; ++t) {
+    const int n0 = n;
     R* wt = c.col(w, t);
     int8_t* st = state + t * kf;
     // Active weights are at their bounds (V z has them there up to rounding), so that a frame
@@ -464,6 +465,7 @@ int changes(const ClipPcgProblemT<R>& pb, int kf, R* w, const R* mu, const R* lo
       int8_t& s = st[pb.act[j]];
       if (s < 0 ? mu[j] < -grad_tol : mu[j] > grad_tol) s = 0, ++n;
     }
+    changed[t] = n != n0;
   }
   return n;
 }
@@ -556,9 +558,10 @@ struct Entry {
     with_kp<R>(pb.kp, [&](auto k) { ::rigcast::multipliers<R, decltype(k)::value>(pb, r, mu); });
   }
   static int changes(const P& pb, int kf, R* w, const R* mu, const R* lo, const R* hi, R grad_tol,
-                     int8_t* state) {
+                     int8_t* state, uint8_t* changed) {
     return with_kp<R>(pb.kp, [&](auto k) {
-      return ::rigcast::changes<R, decltype(k)::value>(pb, kf, w, mu, lo, hi, grad_tol, state);
+      return ::rigcast::changes<R, decltype(k)::value>(pb, kf, w, mu, lo, hi, grad_tol, state,
+                                                       changed);
     });
   }
 };

@@ -313,16 +313,29 @@ TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
   const double mu[] = {-0.5, 0.5};  // target 1 (lo): mu < 0 frees it; target 2 (hi): mu > 0 too
   for (const ClipPcgKernels* kb : builds()) {
     Eigen::Matrix<int8_t, 4, 2> st = state;
-    EXPECT_EQ(kb->changes(c.pb, 4, w.data(), mu, lo.data(), hi.data(), 1e-6, st.data()), 4);
+    uint8_t changed[2] = {9, 9};
+    EXPECT_EQ(kb->changes(c.pb, 4, w.data(), mu, lo.data(), hi.data(), 1e-6, st.data(), changed),
+              4);
     Eigen::Matrix<int8_t, 4, 2> expected;
     expected << 0, -1, 0, 0, 0, 0, 1, 0;
     EXPECT_EQ(st, expected);
+    EXPECT_EQ(changed[0], 1);
+    EXPECT_EQ(changed[1], 1);
     const double mu_keep[] = {0.5, -0.5};  // the right signs: both stay
     st = state;
     w(3, 0) = 1.0, w(0, 1) = 0.0;
-    EXPECT_EQ(kb->changes(c.pb, 4, w.data(), mu_keep, lo.data(), hi.data(), 1e-6, st.data()), 0);
+    EXPECT_EQ(
+        kb->changes(c.pb, 4, w.data(), mu_keep, lo.data(), hi.data(), 1e-6, st.data(), changed), 0);
     EXPECT_EQ(st, state);
-    w(3, 0) = 1.5, w(0, 1) = -0.2;
+    EXPECT_EQ(changed[0], 0);
+    EXPECT_EQ(changed[1], 0);
+    w(0, 1) = -0.2;  // frame 1 only
+    EXPECT_EQ(
+        kb->changes(c.pb, 4, w.data(), mu_keep, lo.data(), hi.data(), 1e-6, st.data(), changed), 1);
+    EXPECT_EQ(st(0, 1), -1);
+    EXPECT_EQ(changed[0], 0);
+    EXPECT_EQ(changed[1], 1);
+    w(3, 0) = 1.5;
   }
 }
 
