@@ -310,6 +310,7 @@ class ClipSolver {
       z.topRows(kf_) = f_.z.map().topRows(kf_).cast<double>();
       if (!z.allFinite()) z.setZero(), tight = false;  // any point on the face is a start
       d_.k.project_onto_face(d_.pb, d_.z.data());
+      if (tight) refine(rep);
     }
     while (outer < max_outer) {
       ++outer;
@@ -336,6 +337,27 @@ class ClipSolver {
   // The active lists (act_off_, act_, the bounds) from the state. With `changed` (T, from the
   // changes kernel) only the changed frames are read from the state; the lists of the others are
   // copied over from the previous ones, a run at a time (after the first steps few frames change).
+  // Most of the tight solve in float: the correction of z for the residual in double, solved in
+  // float to 1e-5 of it (float's reach) or thr (mixed-precision iterative refinement). The tight
+  // double solve that follows starts there and only finishes it; on bench_blendshape_solve it
+  // then takes 0-2 CG iterations instead of 8.
+  void refine(BlendshapeSolveReport& rep) {
+    d_.k.gradient(d_.pb, d_.g.data(), d_.z.data(), d_.r.data());  // H z - g
+    // Projected in double: in float the multipliers' part (the size of g) would leave rounding
+    // off the face, which CG cannot remove, above thr.
+    zeros_.assign(act_off_[t_], 0.0);
+    d_.pb.bound = zeros_.data();
+    d_.k.project_onto_face(d_.pb, d_.r.data());
+    d_.pb.bound = d_.bound.data();
+    f_.g.map().topRows(kf_) = (-d_.r.map().topRows(kf_)).cast<float>();
+    f_.z.map().setZero();  // on the face of the correction: V_i. dz = 0 for the active (i, t)
+    rep.inner_iterations += f_.k.pcg(f_.pb, f_.g.data(), f_.z.data(), f_.r.data(), f_.y.data(),
+                                     f_.p.data(), f_.q.data(), thr_, 1e-5, 50);
+    // dz keeps V_i. dz = 0 to float's rounding of a correction ~1e-4 the size of z: ~1e-12 |z|
+    // off the face, far inside the feasibility tolerance; no projection needed.
+    d_.z.map().topRows(kf_) += f_.z.map().topRows(kf_).cast<double>();
+  }
+
   void build_active(const State& state, const uint8_t* changed = nullptr) {
     std::swap(act_off_, prev_off_);
     std::swap(act_, prev_act_);
@@ -404,6 +426,7 @@ class ClipSolver {
   bool float_phase_ = false;           // the loop is in float (see above)
   std::vector<int> act_off_, act_;
   std::vector<uint8_t> changed_;  // T: the frames the last step changed
+  std::vector<double> zeros_;     // a zero for every active entry (refine)
   // The lists before the last build_active (swapped with the current ones, so no allocation).
   std::vector<int> prev_off_, prev_act_;
   std::vector<double> prev_dbound_;
