@@ -190,7 +190,7 @@ struct ClipArrays {
 // rank per frame) and keeps the active bounds (w_i = V_i. z, orthonormal rows) fixed. An outer
 // primal-dual active-set loop moves bounds in and out over the whole clip until nothing changes.
 // The passes over the clip are the kernels of clip_pcg.h (padded columns, SIMD builds chosen at
-// run time); on bench_blendshape_solve's rig a window takes ~7 outer and ~22 CG iterations, and
+// run time); on bench_blendshape_solve's rig a window takes ~7 outer and ~24 CG iterations, and
 // the kernels run at the machine's compute rate rather than its memory bandwidth (fusing them
 // further, or not storing q, measured slower).
 //
@@ -198,7 +198,8 @@ struct ClipArrays {
 // the face solves are rough (10% of the residual), so float's precision is enough and its kernels
 // take about half the vectors and bytes. Once a float step changes nothing, z goes to double and
 // the loop goes on there (a tight solve, then steps until nothing changes), so what it returns is
-// the double solve's, to the same tolerance as without the float phase.
+// the double solve's, to the same tolerance as without the float phase. Most of that tight solve
+// is float too (refine: the residual in double, the correction in float).
 class ClipSolver {
  public:
   ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs) {
