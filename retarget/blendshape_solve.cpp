@@ -356,7 +356,8 @@ class ClipSolver {
                                      f_.p.data(), f_.q.data(), thr_, 1e-5, 50);
     // dz keeps V_i. dz = 0 to float's rounding of a correction ~1e-4 the size of z: ~1e-12 |z|
     // off the face, far inside the feasibility tolerance; no projection needed.
-    d_.z.map().topRows(kf_) += f_.z.map().topRows(kf_).cast<double>();
+    const auto dz = f_.z.map().topRows(kf_);
+    if (dz.allFinite()) d_.z.map().topRows(kf_) += dz.cast<double>();  // else double does it all
   }
 
   void build_active(const State& state, const uint8_t* changed = nullptr) {
