@@ -335,13 +335,10 @@ class ClipSolver {
     return outer;
   }
 
-  // The active lists (act_off_, act_, the bounds) from the state. With `changed` (T, from the
-  // changes kernel) only the changed frames are read from the state; the lists of the others are
-  // copied over from the previous ones, a run at a time (after the first steps few frames change).
   // Most of the tight solve in float: the correction of z for the residual in double, solved in
   // float to 1e-5 of it (float's reach) or thr (mixed-precision iterative refinement). The tight
   // double solve that follows starts there and only finishes it; on bench_blendshape_solve it
-  // then takes 0-2 CG iterations instead of 8.
+  // then takes 0-3 CG iterations instead of 8.
   void refine(BlendshapeSolveReport& rep) {
     d_.k.gradient(d_.pb, d_.g.data(), d_.z.data(), d_.r.data());  // H z - g
     // Projected in double: in float the multipliers' part (the size of g) would leave rounding
@@ -360,6 +357,9 @@ class ClipSolver {
     if (dz.allFinite()) d_.z.map().topRows(kf_) += dz.cast<double>();  // else double does it all
   }
 
+  // The active lists (act_off_, act_, the bounds) from the state. With `changed` (T, from the
+  // changes kernel) only the changed frames are read from the state; the lists of the others are
+  // copied over from the previous ones, a run at a time (after the first steps few frames change).
   void build_active(const State& state, const uint8_t* changed = nullptr) {
     std::swap(act_off_, prev_off_);
     std::swap(act_, prev_act_);
