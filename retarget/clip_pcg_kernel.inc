@@ -124,7 +124,7 @@ struct Acc {
   // By halves of the L lanes (64 bytes: in two vectors of 32, or one of 64).
   RIGCAST_INLINE R sum() const {
     if constexpr (kParts == 1) {
-      return halves<R, L<R> / 2>(fold<R, L<R>>(p[0]));
+      return halves<R, L<R>>(p[0]);
     } else {
       return halves<R, L<R> / 2>(p[0] + p[1]);
     }
