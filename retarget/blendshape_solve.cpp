@@ -196,10 +196,11 @@ struct ClipArrays {
 //
 // From its own start (warm_start) the loop first runs in float: while the active set still moves
 // the face solves are rough (10% of the residual), so float's precision is enough and its kernels
-// take about half the vectors and bytes. Once a float step changes nothing, z goes to double and
-// the loop goes on there (a tight solve, then steps until nothing changes), so what it returns is
-// the double solve's, to the same tolerance as without the float phase. Most of that tight solve
-// is float too (refine: the residual in double, the correction in float).
+// take about half the vectors and bytes. Once a float step changes nothing (or next to nothing,
+// see iterate), z goes to double and the loop goes on there (a tight solve, then steps until
+// nothing changes), so what it returns is the double solve's, to the same tolerance as without the
+// float phase. Most of every tight solve is float too (refine: the residual in double, the
+// correction in float).
 class ClipSolver {
  public:
   ClipSolver(const BlendshapeSolver& bs, const Frames& fr) : bs_(bs) {
@@ -295,14 +296,19 @@ class ClipSolver {
     // it); the loop only ends after a tight solve that changes nothing.
     bool tight = false, done = false;
     if (float_phase_) {
-      // Until a step changes nothing (then a tight solve in double), or the changes stop falling
-      // (rounding could make a bound with a zero multiplier flip back and forth).
+      // Until a step changes nothing or next to nothing (then a tight solve, checked in double),
+      // or the changes stop falling (rounding could make a bound with a zero multiplier flip back
+      // and forth). Next to nothing: few changes (<= T/256) that fall so fast (c^2 < the last
+      // step's) that at that rate the next step would change none. The tight solve then stands in
+      // for that rough step; should its check still find changes, the double loop goes on. On
+      // bench_blendshape_solve's goal case it saves a step in 4 of 5 windows (1.04x).
       int last = std::numeric_limits<int>::max();
       while (outer < max_outer / 2) {
         ++outer;
         const int changes = step(f_, state, false, grad_tol_f_, rep);
-        if (!changes) tight = true;
-        if (!changes || changes >= last) break;
+        const bool settled = changes <= t_ / 256 && int64_t{changes} * changes < int64_t{last};
+        if (settled) tight = true;
+        if (settled || changes >= last) break;
         last = changes;
       }
       float_phase_ = false;
@@ -321,6 +327,7 @@ class ClipSolver {
         break;
       }
       if (!changes) tight = true;
+      if (tight) refine(rep);  // the next, tight, solve mostly in float too
     }
     // The last step set the active weights to their bounds (and those it made active lie
     // beyond theirs), so clamping gives every weight its value.
@@ -338,7 +345,7 @@ class ClipSolver {
   // Most of the tight solve in float: the correction of z for the residual in double, solved in
   // float to 1e-5 of it (float's reach) or thr (mixed-precision iterative refinement). The tight
   // double solve that follows starts there and only finishes it; on bench_blendshape_solve it
-  // then takes 0-3 CG iterations instead of 8.
+  // then takes 0-3 CG iterations instead of 8 (s = 5 with masks: 9 in all instead of 24).
   void refine(BlendshapeSolveReport& rep) {
     d_.k.gradient(d_.pb, d_.g.data(), d_.z.data(), d_.r.data());  // H z - g
     // Projected in double: in float the multipliers' part (the size of g) would leave rounding
