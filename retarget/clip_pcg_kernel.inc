@@ -171,9 +171,35 @@ RIGCAST_INLINE void project_rows(const R* const* v, const R* b, R* x, int kp) {
   }
 }
 
-// project_rows over any number of rows, in groups of up to 8.
+// project_rows over any number of rows, in groups of up to 8. Most frames of a face rig have at
+// most 8 active rows: for them one dispatch and no loop (the float PCG on 4,400 frames of 52
+// modes with 2-4 active rows a frame: 1.02-1.13x).
 template <class R, bool kBound>
 RIGCAST_INLINE void project_all(const R* vt, const int* rows, const R* b, int n, R* x, int kp) {
+  if (n <= 8) {
+    const R* v[8];
+    for (int a = 0; a < n; ++a) v[a] = vt + static_cast<int64_t>(rows[a]) * kp;
+    switch (n) {
+      case 0:
+        return;
+      case 1:
+        return project_rows<R, 1, kBound>(v, b, x, kp);
+      case 2:
+        return project_rows<R, 2, kBound>(v, b, x, kp);
+      case 3:
+        return project_rows<R, 3, kBound>(v, b, x, kp);
+      case 4:
+        return project_rows<R, 4, kBound>(v, b, x, kp);
+      case 5:
+        return project_rows<R, 5, kBound>(v, b, x, kp);
+      case 6:
+        return project_rows<R, 6, kBound>(v, b, x, kp);
+      case 7:
+        return project_rows<R, 7, kBound>(v, b, x, kp);
+      default:
+        return project_rows<R, 8, kBound>(v, b, x, kp);
+    }
+  }
   for (int j0 = 0; j0 < n; j0 += 8) {
     const R* v[8];
     const int g = n - j0 < 8 ? n - j0 : 8;
