@@ -482,14 +482,21 @@ int changes(const ClipPcgProblemT<R>& pb, int kf, R* w, const R* mu, const R* lo
     int64_t any = 0;
     for (int i = 0; i < W<R>; ++i) any |= out[i];
     if (any) {
-      for (int i = 0; i < kf; ++i)
-        if (!st[i] && (wt[i] < lo[i] || wt[i] > hi[i])) st[i] = wt[i] < lo[i] ? -1 : 1, ++n;
+      for (int i = 0; i < kf; ++i) {
+        const int8_t out_by = static_cast<int8_t>((wt[i] > hi[i]) - (wt[i] < lo[i]));  // lo < hi
+        const bool add = !st[i] && out_by;
+        st[i] = add ? out_by : st[i];
+        n += add;
+      }
     }
     // Active weights whose multiplier has the wrong sign are freed (act lists only weights that
-    // were active before this step).
+    // were active before this step). With s = -1 or 1 the test is s mu > grad_tol (exact), and
+    // without a branch: which multipliers fail is no pattern a predictor learns.
     for (int j = a0; j < a1; ++j) {
       int8_t& s = st[pb.act[j]];
-      if (s < 0 ? mu[j] < -grad_tol : mu[j] > grad_tol) s = 0, ++n;
+      const bool wrong = static_cast<R>(s) * mu[j] > grad_tol;
+      s = wrong ? int8_t{0} : s;
+      n += wrong;
     }
     changed[t] = n != n0;
   }
