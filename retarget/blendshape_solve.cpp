@@ -56,6 +56,11 @@ Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets
   const double* cols = targets.data() + first * targets.rows();
   fr.off.assign(frames + 1, 0);
   fr.missing.clear();
+  // The common case first, in one pass without the per-marker bookkeeping.
+  if (Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames).allFinite()) {
+    new (&fr.y) Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames);
+    return Status::Ok();
+  }
   for (Eigen::Index t = 0; t < frames; ++t) {
     for (int m = 0; m < n; ++m) {
       bool missing = false;
@@ -1055,8 +1060,11 @@ Status blendshape_solve(const BlendshapeSolver& bs, const Eigen::MatrixXd& targe
       const Eigen::Index a = std::max<Eigen::Index>(0, c - overlap);
       const Eigen::Index b = std::min(frames, e + overlap);
       RIGCAST_RETURN_IF_ERROR(solve_range(bs, targets, a, b - a, w, rep));
-      for (Eigen::Index t = c; t < e; ++t)  // column by column: both are column-major
-        for (int j = 0; j < kf; ++j) weights(bs.solved[j], t) = w(j, t - a);
+      if (kf == bs.targets)  // every target solved (solved[j] = j)
+        weights.middleCols(c, e - c) = w.middleCols(c - a, e - c);
+      else
+        for (Eigen::Index t = c; t < e; ++t)  // column by column: both are column-major
+          for (int j = 0; j < kf; ++j) weights(bs.solved[j], t) = w(j, t - a);
       ++rep.windows;
       c = e;
     }
