@@ -56,12 +56,10 @@ Status prepare_frames(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets
   const double* cols = targets.data() + first * targets.rows();
   fr.off.assign(frames + 1, 0);
   fr.missing.clear();
-  // The common case first, in one pass without the per-marker bookkeeping.
-  if (Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames).allFinite()) {
-    new (&fr.y) Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames);
-    return Status::Ok();
-  }
-  for (Eigen::Index t = 0; t < frames; ++t) {
+  // Frames are scanned marker by marker only when some sample is not finite: the common case
+  // takes one pass without the bookkeeping.
+  const bool all_finite = Eigen::Map<const Eigen::MatrixXd>(cols, 3 * n, frames).allFinite();
+  for (Eigen::Index t = 0; t < frames && !all_finite; ++t) {
     for (int m = 0; m < n; ++m) {
       bool missing = false;
       for (int c = 0; c < 3; ++c) {
@@ -358,7 +356,7 @@ class ClipSolver {
         break;
       }
       if (!changes) tight = true;
-      if (tight) refine(rep);  // the next, tight, solve mostly in float too
+      if (tight && outer < max_outer) refine(rep);  // the next, tight, solve mostly in float too
     }
     // The last step set the active weights to their bounds (and those it made active lie
     // beyond theirs), so clamping gives every weight its value.
@@ -381,8 +379,7 @@ class ClipSolver {
     d_.k.gradient(d_.pb, d_.g.data(), d_.z.data(), d_.r.data());  // H z - g
     // Projected in double: in float the multipliers' part (the size of g) would leave rounding
     // off the face, which CG cannot remove, above thr.
-    zeros_.assign(act_off_[t_], 0.0);
-    d_.pb.bound = zeros_.data();
+    d_.pb.bound = nullptr;  // onto the face through 0
     d_.k.project_onto_face(d_.pb, d_.r.data());
     d_.pb.bound = d_.bound.data();
     f_.g.map().topRows(kf_) = (-d_.r.map().topRows(kf_)).cast<float>();
@@ -467,7 +464,6 @@ class ClipSolver {
   std::vector<int> act_off_;
   Scratch<int> act_;
   std::vector<uint8_t> changed_;  // T: the frames the last step changed
-  std::vector<double> zeros_;     // a zero for every active entry (refine)
   // The lists before the last build_active (swapped with the current ones, so no allocation).
   std::vector<int> prev_off_;
   Scratch<int> prev_act_;

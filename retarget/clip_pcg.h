@@ -87,7 +87,8 @@ struct ClipPcgKernelsT {
              double thr, double rel, int max_it);
   // out = H z - g (the gradient in z, not projected).
   void (*gradient)(const Problem& pb, const Real* g, const Real* z, Real* out);
-  // Moves z onto the face: V_i. z_t = bound for every active (i, t).
+  // Moves z onto the face: V_i. z_t = bound for every active (i, t); with pb.bound null, onto
+  // the face through 0 (every bound 0: z's components along the active rows removed).
   void (*project_onto_face)(const Problem& pb, Real* z);
   // mu[j] = V_i. r_t for every active entry j = (i, t), in the order of act.
   void (*multipliers)(const Problem& pb, const Real* r, Real* mu);

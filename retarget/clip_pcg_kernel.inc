@@ -173,7 +173,8 @@ RIGCAST_INLINE void project_rows(const R* const* v, const R* b, R* x, int kp) {
 
 // project_rows over any number of rows, in groups of up to 8. Most frames of a face rig have at
 // most 8 active rows: for them one dispatch and no loop (the float PCG on 4,400 frames of 52
-// modes with 2-4 active rows a frame: 1.02-1.13x).
+// modes with 2-4 active rows a frame: 1.02-1.13x). The switch is written twice on purpose: one
+// shared for both paths (a helper, or whole groups then the rest) measured 1.01-1.05x slower.
 template <class R, bool kBound>
 RIGCAST_INLINE void project_all(const R* vt, const int* rows, const R* b, int n, R* x, int kp) {
   if (n <= 8) {
@@ -448,6 +449,10 @@ void gradient(const ClipPcgProblemT<R>& pb, const R* g, const R* z, R* out) {
 template <class R, int KP>
 void project_onto_face(const ClipPcgProblemT<R>& pb, R* z) {
   const Clip<R, KP> c(pb);
+  if (!pb.bound) {
+    for (int64_t t = 0; t < c.frames; ++t) c.project(c.col(z, t), t);
+    return;
+  }
   for (int64_t t = 0; t < c.frames; ++t) {
     const int b = pb.act_off[t];
     project_all<R, true>(pb.vt, pb.act + b, pb.bound + b, pb.act_off[t + 1] - b, c.col(z, t), c.kp);

@@ -298,6 +298,41 @@ TEST(ClipPcg, SolvesTheFaceProblemWithMasksAndActiveBounds) {
   }
 }
 
+// With no bounds given, project_onto_face removes z's components along every active row (the face
+// through 0): against the dense projection, with up to 8 and more than 8 active rows a frame.
+TEST(ClipPcg, ProjectionWithoutBoundsRemovesTheActiveComponents) {
+  for (int k : {7, 52}) {  // about 2 and 16 active rows a frame
+    Clip c(k, 3, 9, 0.9, 60 + k);
+    c.pb.bound = nullptr;
+    std::mt19937 rng(70 + k);
+    std::normal_distribution<double> normal(0, 1);
+    Eigen::MatrixXd z0(k, c.t);
+    for (Eigen::Index i = 0; i < z0.size(); ++i) z0.data()[i] = normal(rng);
+    Eigen::MatrixXd want = z0;
+    int most = 0;
+    for (int f = 0; f < c.t; ++f) {
+      most = std::max(most, static_cast<int>(c.active[f].size()));
+      for (auto [i, b] : c.active[f])
+        want.col(f) -= c.v.row(i).dot(z0.col(f)) * c.v.row(i).transpose();
+    }
+    EXPECT_EQ(most > 8, k == 52);  // both paths of the projection
+    std::vector<Eigen::MatrixXd> zs;
+    for (const ClipPcgKernels* kb : builds()) {
+      Eigen::MatrixXd z = c.pad(z0);
+      kb->project_onto_face(c.pb, z.data());
+      EXPECT_LE((z.topRows(k) - want).cwiseAbs().maxCoeff(), 1e-12) << "k " << k;
+      EXPECT_EQ(z.bottomRows(c.kp - k).cwiseAbs().maxCoeff(), 0.0);
+      for (int f = 0; f < c.t; ++f) {
+        for (auto [i, b] : c.active[f]) {
+          EXPECT_NEAR(c.v.row(i).dot(z.col(f).head(k)), 0.0, 1e-12);
+        }
+      }
+      zs.push_back(z);
+    }
+    expect_same_bits(zs);
+  }
+}
+
 TEST(ClipPcg, ActiveSetStepFollowsThePrimalDualRule) {
   Clip c(4, 1, 2, 1.0, 4);
   c.active = {{{1, 0.0}, {2, 1.0}}, {}};  // frame 0: target 1 at lo, 2 at hi
