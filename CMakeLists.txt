@@ -63,55 +63,83 @@ if(RIGCAST_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# rigcast_module(NAME DIR DEPS...): one library per source folder, exported as rigcast::NAME.
-function(rigcast_module name dir)
-  file(GLOB srcs CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${dir}/*.cpp")
-  file(GLOB hdrs CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${dir}/*.h")
-  if(srcs)
-    add_library(rigcast_${name} ${srcs})
-    set(scope PUBLIC)
-    target_link_libraries(rigcast_${name} PRIVATE $<BUILD_INTERFACE:rigcast_warnings>)
-    set_target_properties(rigcast_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
-  else()  # a module whose first sources have not landed yet
-    add_library(rigcast_${name} INTERFACE)
-    set(scope INTERFACE)
-  endif()
+# rigcast_module(NAME DEPS... [INTERNAL headers...]): one library per source folder (its
+# subfolders included), exported as rigcast::NAME. Its headers are installed under
+# include/rigcast/NAME/, except the INTERNAL ones: kernels, bindings and parser helpers that only
+# the folder's own sources, the tests, benchmarks and fuzzers include. The arrows between the
+# folders are the README's "How the code is organised"; tests/layout_check.py holds the includes
+# to them.
+function(rigcast_module name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "INTERNAL")
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/${name}/*.cpp")
+  file(GLOB_RECURSE hdrs CONFIGURE_DEPENDS RELATIVE "${PROJECT_SOURCE_DIR}/${name}"
+       "${PROJECT_SOURCE_DIR}/${name}/*.h")
+  add_library(rigcast_${name} ${srcs})
+  target_link_libraries(rigcast_${name} PRIVATE $<BUILD_INTERFACE:rigcast_warnings>)
+  set_target_properties(rigcast_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON
+                        EXPORT_NAME ${name})
   add_library(rigcast::${name} ALIAS rigcast_${name})
-  set_target_properties(rigcast_${name} PROPERTIES EXPORT_NAME ${name})
-  target_include_directories(rigcast_${name} ${scope}
+  target_include_directories(rigcast_${name} PUBLIC
     $<BUILD_INTERFACE:${RIGCAST_INCLUDE_ROOT}>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_link_libraries(rigcast_${name} ${scope} ${ARGN})
-  install(FILES ${hdrs} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/rigcast/${dir})
+  target_link_libraries(rigcast_${name} PUBLIC ${arg_UNPARSED_ARGUMENTS})
+  foreach(h IN LISTS hdrs)
+    if(NOT h IN_LIST arg_INTERNAL)
+      get_filename_component(sub "${h}" DIRECTORY)
+      install(FILES "${name}/${h}" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/rigcast/${name}/${sub})
+    endif()
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY RIGCAST_MODULES rigcast_${name})
 endfunction()
 
-rigcast_module(io io Eigen3::Eigen nlohmann_json::nlohmann_json)
-# Character loaders (glTF/GLB incl. gltfpack output, Assimp formats, OBJ folders).
-target_link_libraries(rigcast_io PRIVATE TinyGLTF::TinyGLTF assimp::assimp OpenMeshCore
+# core: errors as values, bounded byte ranges, atomic files, units.
+rigcast_module(core Eigen3::Eigen INTERNAL huge_pages.h)
+# take: marker takes, every take format, stabilisation.
+rigcast_module(take rigcast::core INTERNAL c3d_parameters.h text_lines.h)
+target_link_libraries(rigcast_take PRIVATE TBB::tbb)
+# rig: characters, every character format (glTF/GLB incl. gltfpack output, Assimp formats, OBJ
+# folders), animated glTF out.
+rigcast_module(rig rigcast::core nlohmann_json::nlohmann_json INTERNAL character_source.h)
+target_link_libraries(rigcast_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp OpenMeshCore
                       meshoptimizer::meshoptimizer)
-rigcast_module(pca pca rigcast::io TBB::tbb nlohmann_json::nlohmann_json)
-rigcast_module(retarget retarget rigcast::pca)
-# Batch outputs record the version that made them: a new rigcast redoes them (retarget/batch.cpp).
-target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")
+# media: images, PNG, video through ffmpeg, SVG charts, the software rasteriser.
+rigcast_module(media rigcast::core)
+# pca: the paper's features: scatter, basis, projection, evaluation, k-bins, parameter files.
+rigcast_module(pca rigcast::take nlohmann_json::nlohmann_json)
+target_link_libraries(rigcast_pca PRIVATE TBB::tbb)
+# retarget: correspondence maps, RBF warp, the pipeline, rig solvers (solvers/) and their
+# numerics (solve/).
+rigcast_module(retarget rigcast::rig rigcast::take nlohmann_json::nlohmann_json
+               INTERNAL solvers/rig_bindings.h solve/clip_pcg.h solve/spd_sweep.h)
+# perception: the paper's perceptual test: plans, votes, Wilcoxon tests.
+rigcast_module(perception rigcast::pca rigcast::media nlohmann_json::nlohmann_json)
+# app: what each subcommand does with files (convert, evaluate + reports, map init, retarget,
+# batch, perception render); the CLI parses flags into its options structs.
+rigcast_module(app rigcast::retarget rigcast::perception rigcast::pca rigcast::media
+               rigcast::rig rigcast::take nlohmann_json::nlohmann_json)
+target_link_libraries(rigcast_app PRIVATE TBB::tbb)
+# Batch outputs record the version that made them: a new rigcast redoes them (app/batch.cpp).
+target_compile_definitions(rigcast_app PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")
 # GCC's -O2 vectorises only loops whose trip count is a known multiple of the vector width; the
 # small dense kernels' short loops of run-time length need the dynamic cost model (the sweep ran
 # 1.4x faster on the Rocketbox batch). It reorders no floating-point arithmetic (that would take
 # -ffast-math).
+set(solve retarget/solve)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(retarget/spd_sweep.cpp retarget/spd_sweep_avx2.cpp
-                              retarget/clip_pcg.cpp retarget/clip_pcg_avx2.cpp
-                              retarget/clip_pcg_avx512.cpp
-                              retarget/bounded_lsq.cpp PROPERTIES
+  set_source_files_properties(${solve}/spd_sweep.cpp ${solve}/spd_sweep_avx2.cpp
+                              ${solve}/clip_pcg.cpp ${solve}/clip_pcg_avx2.cpp
+                              ${solve}/clip_pcg_avx512.cpp
+                              ${solve}/bounded_lsq.cpp PROPERTIES
                               COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 endif()
 # The sweep (the banded clip solve's kernel) and the clip PCG have second builds for AVX2 (the
-# PCG a third for AVX-512, no FMA), chosen at run time (retarget/spd_sweep.cpp,
-# retarget/clip_pcg.cpp): bitwise the same results, wider loops.
+# PCG a third for AVX-512, no FMA), chosen at run time (retarget/solve/spd_sweep.cpp,
+# retarget/solve/clip_pcg.cpp): bitwise the same results, wider loops.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_property(SOURCE retarget/spd_sweep_avx2.cpp retarget/clip_pcg_avx2.cpp APPEND PROPERTY
+  set_property(SOURCE ${solve}/spd_sweep_avx2.cpp ${solve}/clip_pcg_avx2.cpp APPEND PROPERTY
                COMPILE_OPTIONS "-mavx2")
   # AVX-512F has FMA instructions of its own: no contraction, or the sums would round differently.
-  set_property(SOURCE retarget/clip_pcg_avx512.cpp APPEND PROPERTY COMPILE_OPTIONS "-mavx512f"
+  set_property(SOURCE ${solve}/clip_pcg_avx512.cpp APPEND PROPERTY COMPILE_OPTIONS "-mavx512f"
                "-ffp-contract=off")
   target_compile_definitions(rigcast_retarget PRIVATE RIGCAST_SPD_SWEEP_AVX2=1
                              RIGCAST_CLIP_PCG_AVX2=1)
@@ -120,7 +148,8 @@ endif()
 add_subdirectory(cli)
 add_subdirectory(blender)
 
-install(TARGETS rigcast_io rigcast_pca rigcast_retarget EXPORT rigcastTargets
+get_property(rigcast_modules GLOBAL PROPERTY RIGCAST_MODULES)
+install(TARGETS ${rigcast_modules} EXPORT rigcastTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(EXPORT rigcastTargets NAMESPACE rigcast::

@@ -4,7 +4,7 @@ file(GLOB benches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
 foreach(src ${benches})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE rigcast::retarget rigcast::pca rigcast::io rigcast_warnings)
+  target_link_libraries(${name} PRIVATE rigcast::app rigcast_warnings)
   # bench_pca_evaluate runs bench/pca_evaluate_numpy.py from the source tree.
   target_compile_definitions(${name} PRIVATE RIGCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

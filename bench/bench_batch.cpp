@@ -22,10 +22,10 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "rigcast/io/marker_take.h"
-#include "rigcast/io/take_io.h"
-#include "rigcast/retarget/batch.h"
-#include "rigcast/retarget/spd_sweep.h"
+#include "rigcast/app/batch.h"
+#include "rigcast/retarget/solve/spd_sweep.h"
+#include "rigcast/take/marker_take.h"
+#include "rigcast/take/take_io.h"
 
 namespace fs = std::filesystem;
 using namespace rigcast;

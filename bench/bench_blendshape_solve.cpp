@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "rigcast/retarget/blendshape_solve.h"
+#include "rigcast/retarget/solve/blendshape_solve.h"
 
 namespace {
 using rigcast::bench::median;

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "rigcast/retarget/bone_solve.h"
+#include "rigcast/retarget/solve/bone_solve.h"
 
 namespace {
 using rigcast::bench::median;

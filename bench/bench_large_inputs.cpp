@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "rigcast/io/marker_take.h"
-#include "rigcast/io/take_io.h"
+#include "rigcast/take/marker_take.h"
+#include "rigcast/take/take_io.h"
 
 namespace fs = std::filesystem;
 using rigcast::bench::run_process;

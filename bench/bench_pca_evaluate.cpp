@@ -29,10 +29,10 @@
 #include <thread>
 #include <vector>
 
-#include "rigcast/io/take_io.h"
+#include "rigcast/app/evaluation_report.h"
 #include "rigcast/pca/evaluation.h"
-#include "rigcast/pca/evaluation_report.h"
-#include "rigcast/pca/stabilize.h"
+#include "rigcast/take/stabilize.h"
+#include "rigcast/take/take_io.h"
 
 #ifndef RIGCAST_SOURCE_DIR
 #define RIGCAST_SOURCE_DIR "."

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "rigcast/io/take_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace {
 using rigcast::bench::median;

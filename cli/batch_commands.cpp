@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <memory>
 
+#include "rigcast/app/batch.h"
 #include "rigcast/cli/command.h"
-#include "rigcast/retarget/batch.h"
 
 namespace rigcast::cli {
 
@@ -34,7 +34,7 @@ void add_batch_commands(CLI::App& app, Action* action) {
       batch_tune_allocator();
       std::vector<std::string> log;
       Status s = run_batch(a->batch, nullptr, &log);
-      for (const auto& line : log) std::printf("%s\n", line.c_str());
+      for (const auto& line : log) std::printf("%s\n", flag_names(line).c_str());
       std::fflush(stdout);
       return report(s);
     };

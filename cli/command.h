@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 
 namespace rigcast::cli {
 
@@ -21,6 +21,9 @@ void add_retarget_commands(CLI::App& app, Action* action);
 void add_perception_commands(CLI::App& app, Action* action);
 void add_batch_commands(CLI::App& app, Action* action);
 
+// A library message names a caller's option as `option 'name'` (core/status.h); the CLI shows
+// it as the flag, `--name` with underscores as hyphens.
+std::string flag_names(std::string message);
 // Prints "rigcast: <message>" on one line to stderr and returns the exit code for it.
 int report(const Status& status);
 // On success prints the command's log lines to stdout; then report(status).

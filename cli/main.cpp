@@ -1,3 +1,4 @@
+#include <cctype>
 #include <cstdio>
 #include <exception>
 
@@ -5,9 +6,31 @@
 
 namespace rigcast::cli {
 
+std::string flag_names(std::string message) {
+  static const std::string kOpen = "option '";
+  for (size_t at = message.find(kOpen); at != std::string::npos; at = message.find(kOpen, at)) {
+    const size_t first = at + kOpen.size();
+    size_t end = first;
+    while (end < message.size() &&
+           (std::islower(static_cast<unsigned char>(message[end])) ||
+            std::isdigit(static_cast<unsigned char>(message[end])) || message[end] == '_'))
+      ++end;
+    if (end == first || end >= message.size() || message[end] != '\'') {
+      at = first;
+      continue;
+    }
+    std::string flag = "--" + message.substr(first, end - first);
+    for (char& c : flag)
+      if (c == '_') c = '-';
+    message.replace(at, end + 1 - at, flag);
+    at += flag.size();
+  }
+  return message;
+}
+
 int report(const Status& status) {
   if (status.ok()) return 0;
-  std::string msg = status.message();
+  std::string msg = flag_names(status.message());
   for (char& c : msg)
     if (c == '\n' || c == '\r') c = ' ';
   std::fprintf(stderr, "rigcast: %s\n", msg.c_str());
@@ -16,12 +39,13 @@ int report(const Status& status) {
 
 int print_log(const Status& s, const std::vector<std::string>& log) {
   if (s.ok())
-    for (const auto& line : log) std::printf("%s\n", line.c_str());
+    for (const auto& line : log) std::printf("%s\n", flag_names(line).c_str());
   return report(s);
 }
 
 void print_warnings(const std::vector<std::string>& warnings) {
-  for (const auto& w : warnings) std::fprintf(stderr, "rigcast: warning: %s\n", w.c_str());
+  for (const auto& w : warnings)
+    std::fprintf(stderr, "rigcast: warning: %s\n", flag_names(w).c_str());
 }
 
 }  // namespace rigcast::cli

@@ -1,5 +1,5 @@
 // rigcast pca fit / project / reconstruct / evaluate.
-#include "rigcast/pca/pca_commands.h"
+#include "rigcast/app/pca_commands.h"
 
 #include <cstdio>
 #include <memory>

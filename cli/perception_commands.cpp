@@ -1,5 +1,5 @@
 // rigcast perception plan / render / simulate / analyze / wilcoxon (the paper's section 4.2).
-#include "rigcast/pca/perception_commands.h"
+#include "rigcast/app/perception_commands.h"
 
 #include <unistd.h>
 

@@ -2,9 +2,9 @@
 #include <cstdio>
 #include <memory>
 
+#include "rigcast/app/map_init.h"
+#include "rigcast/app/retarget_command.h"
 #include "rigcast/cli/command.h"
-#include "rigcast/retarget/map_init.h"
-#include "rigcast/retarget/retarget_command.h"
 
 namespace rigcast::cli {
 void add_retarget_commands(CLI::App& app, Action* action) {

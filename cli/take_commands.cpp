@@ -5,11 +5,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "rigcast/app/take_convert.h"
+#include "rigcast/app/take_summary.h"
 #include "rigcast/cli/command.h"
-#include "rigcast/io/character_io.h"
-#include "rigcast/io/take_convert.h"
-#include "rigcast/io/take_io.h"
-#include "rigcast/io/take_summary.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace rigcast::cli {
 namespace {
@@ -58,6 +58,7 @@ int run_info(const InfoOptions& o) {
   std::vector<std::string> warnings;
   auto take = read_take(o.file, o.read, &warnings);
   if (!take.ok()) return report(take.status());
+  for (std::string& w : warnings) w = flag_names(std::move(w));
   if (o.json) {
     std::printf("%s\n", take_summary_json(*take, o.file, warnings).dump(2).c_str());
   } else {

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/character_assimp.h"
+#include "rigcast/rig/character_assimp.h"
 
 namespace {
 

@@ -2,7 +2,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "rigcast/io/c3d_read.h"
+#include "rigcast/take/c3d_read.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto src = rigcast::memory_source({data, size}, "fuzz.c3d");

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/byte_source.h"
-#include "rigcast/io/motive_csv.h"
-#include "rigcast/io/wide_csv.h"
+#include "rigcast/core/byte_source.h"
+#include "rigcast/take/motive_csv.h"
+#include "rigcast/take/wide_csv.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto src = rigcast::memory_source(std::span<const uint8_t>(data, size), "fuzz.csv");

@@ -2,7 +2,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "rigcast/io/character_gltf.h"
+#include "rigcast/rig/character_gltf.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // The first byte picks the container, so one corpus covers GLB and JSON.

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "rigcast/retarget/batch_manifest.h"
+#include "rigcast/app/batch_manifest.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   (void)rigcast::parse_batch_manifest(std::string(reinterpret_cast<const char*>(data), size),

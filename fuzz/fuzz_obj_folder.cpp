@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-#include "rigcast/io/character_obj_folder.h"
+#include "rigcast/rig/character_obj_folder.h"
 
 namespace {
 

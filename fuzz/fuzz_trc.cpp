@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/byte_source.h"
-#include "rigcast/io/trc.h"
+#include "rigcast/core/byte_source.h"
+#include "rigcast/take/trc.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto src = rigcast::memory_source(std::span<const uint8_t>(data, size), "fuzz.trc");

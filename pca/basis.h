@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/pca/scatter.h"
-#include "rigcast/pca/stabilize.h"
+#include "rigcast/take/stabilize.h"
 
 namespace rigcast {
 

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "rigcast/io/atomic_file.h"
-#include "rigcast/io/byte_source.h"
+#include "rigcast/core/atomic_file.h"
+#include "rigcast/core/byte_source.h"
 
 namespace rigcast {
 namespace {

@@ -23,7 +23,7 @@
 #include <string>
 #include <string_view>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/pca/basis.h"
 
 namespace rigcast {

@@ -2,51 +2,26 @@
 
 #include <unordered_map>
 
-#include "rigcast/io/take_io.h"
+#include "rigcast/take/take_io.h"
+#include "rigcast/take/take_prepare.h"
 
 namespace rigcast {
 
 Expected<SpeakerSpec> parse_speaker_spec(const std::string& spec) {
   const size_t eq = spec.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 >= spec.size())
-    return InvalidInput("--speaker '" + spec + "': expected NAME=FILE[,FILE...]");
+    return InvalidInput("option 'speaker' '" + spec + "': expected NAME=FILE[,FILE...]");
   SpeakerSpec out;
   out.name = spec.substr(0, eq);
   size_t at = eq + 1;
   while (at <= spec.size()) {
     const size_t comma = std::min(spec.find(',', at), spec.size());
-    if (comma == at) return InvalidInput("--speaker '" + spec + "': empty file name in the list");
+    if (comma == at)
+      return InvalidInput("option 'speaker' '" + spec + "': empty file name in the list");
     out.files.push_back(spec.substr(at, comma - at));
     at = comma + 1;
   }
   return out;
-}
-
-Status reorder_markers(MarkerTake& take, const std::vector<std::string>& names) {
-  std::unordered_map<std::string, int> index;
-  for (int i = 0; i < take.marker_count(); ++i) index[take.names[i]] = i;
-  std::vector<int> rows;
-  for (const auto& n : names) {
-    auto it = index.find(n);
-    if (it == index.end())
-      return InvalidInput("marker '" + n + "': expected in the take, not found (the take has " +
-                          std::to_string(take.marker_count()) + " markers)");
-    rows.push_back(it->second);
-  }
-  bool identity = rows.size() == take.names.size();
-  for (size_t i = 0; identity && i < rows.size(); ++i) identity = rows[i] == static_cast<int>(i);
-  if (identity) return Status::Ok();
-  const Eigen::Index m = static_cast<Eigen::Index>(rows.size()), n = take.positions.cols();
-  Eigen::MatrixXd pos(3 * m, n);
-  ValidityMask valid(m, n);
-  for (Eigen::Index j = 0; j < m; ++j) {
-    pos.middleRows(3 * j, 3) = take.positions.middleRows(3 * rows[j], 3);
-    valid.row(j) = take.valid.row(rows[j]);
-  }
-  take.positions = std::move(pos);
-  take.valid = std::move(valid);
-  take.names = names;
-  return Status::Ok();
 }
 
 SpeakerScatter pooled_scatter(const std::vector<SpeakerScatter>& parts,
@@ -72,23 +47,8 @@ SpeakerScatter pooled_scatter(const std::vector<SpeakerScatter>& parts,
   return out;
 }
 
-Expected<MarkerTake> prepared_take(const std::string& file, const StabilizeSettings& settings,
-                                   const std::vector<std::string>& names,
-                                   const TakeReadOptions& read,
-                                   std::vector<std::string>* warnings) {
-  auto take = read_take(file, read, warnings);
-  if (!take.ok()) return take.status();
-  if (!settings.stable_markers.empty()) {
-    auto report = stabilize(*take, settings.stable_markers, settings.reference);
-    if (!report.ok()) return InvalidInput(file + ": " + report.status().message());
-  }
-  if (Status s = reorder_markers(*take, names); !s.ok())
-    return InvalidInput(file + ": " + s.message());
-  return take;
-}
-
 Expected<CorpusScatter> corpus_scatter(const CorpusOptions& o) {
-  if (o.speakers.empty()) return InvalidInput("--speaker: expected at least one speaker");
+  if (o.speakers.empty()) return InvalidInput("option 'speaker': expected at least one speaker");
   CorpusScatter out;
   out.stabilization = o.stabilization;
   std::vector<std::string> names;  // the first take's selected markers; every take must match

@@ -6,12 +6,13 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/marker_take.h"
-#include "rigcast/io/status.h"
-#include "rigcast/io/take_read_options.h"
+#include "rigcast/core/status.h"
 #include "rigcast/pca/marker_selection.h"
 #include "rigcast/pca/scatter.h"
-#include "rigcast/pca/stabilize.h"
+#include "rigcast/take/marker_take.h"
+#include "rigcast/take/stabilize.h"
+#include "rigcast/take/take_prepare.h"
+#include "rigcast/take/take_read_options.h"
 
 namespace rigcast {
 
@@ -48,17 +49,8 @@ struct CorpusScatter {
 
 Expected<CorpusScatter> corpus_scatter(const CorpusOptions& options);
 
-// One take prepared as a corpus take was: read, stabilised onto settings.reference (when
-// stable markers are set), then reduced to `names` in that order. Errors name missing markers.
-Expected<MarkerTake> prepared_take(const std::string& file, const StabilizeSettings& settings,
-                                   const std::vector<std::string>& names,
-                                   const TakeReadOptions& read, std::vector<std::string>* warnings);
-
 // Pools per-take scatters of one speaker (parallel-axis theorem): the result equals the scatter
 // of the takes' valid frames stacked.
 SpeakerScatter pooled_scatter(const std::vector<SpeakerScatter>& parts, const std::string& speaker);
-
-// Keeps the markers `names`, in that order; an error names the first one the take lacks.
-Status reorder_markers(MarkerTake& take, const std::vector<std::string>& names);
 
 }  // namespace rigcast

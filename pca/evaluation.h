@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/pca/k_bins.h"
 #include "rigcast/pca/scatter.h"
 #include "rigcast/pca/speaker.h"

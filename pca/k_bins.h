@@ -15,7 +15,7 @@
 
 #include <vector>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 
 namespace rigcast {
 

@@ -4,9 +4,9 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/marker_take.h"
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/pca/speaker.h"
+#include "rigcast/take/marker_take.h"
 
 namespace rigcast {
 

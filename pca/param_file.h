@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 
 namespace rigcast {
 

@@ -28,4 +28,30 @@ Status check_speakers(const std::vector<Speaker>& speakers) {
   return Status::Ok();
 }
 
+Expected<std::vector<StabilizeReport>> stabilize_speakers(std::vector<Speaker>& speakers,
+                                                          StabilizeSettings& settings) {
+  std::vector<StabilizeReport> reports;
+  if (settings.stable_markers.empty()) return reports;
+  if (speakers.empty() || speakers.front().takes.empty())
+    return InvalidInput("stabilise: no take to stabilise");
+  if (settings.reference.cols() == 0) {
+    auto ref = stable_reference(speakers.front().takes.front(), settings.stable_markers);
+    if (!ref.ok())
+      return Status(ref.status().code(),
+                    "speaker '" + speakers.front().name + "' take 0: " + ref.status().message());
+    settings.reference = *ref;
+  }
+  for (Speaker& speaker : speakers) {
+    for (size_t t = 0; t < speaker.takes.size(); ++t) {
+      auto report = stabilize(speaker.takes[t], settings.stable_markers, settings.reference);
+      if (!report.ok())
+        return Status(report.status().code(), "speaker '" + speaker.name + "' take " +
+                                                  std::to_string(t) + ": " +
+                                                  report.status().message());
+      reports.push_back(std::move(*report));
+    }
+  }
+  return reports;
+}
+
 }  // namespace rigcast

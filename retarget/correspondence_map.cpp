@@ -3,8 +3,8 @@
 #include <cmath>
 #include <filesystem>
 
-#include "rigcast/io/atomic_file.h"
-#include "rigcast/io/byte_source.h"
+#include "rigcast/core/atomic_file.h"
+#include "rigcast/core/byte_source.h"
 
 namespace rigcast {
 namespace {

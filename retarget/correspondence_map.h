@@ -37,7 +37,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 
 namespace rigcast {
 

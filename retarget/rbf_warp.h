@@ -10,7 +10,7 @@
 
 #include <Eigen/Core>
 
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 
 namespace rigcast {
 

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/animation_clip.h"
-#include "rigcast/io/character.h"
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/rig/animation_clip.h"
+#include "rigcast/rig/character.h"
 
 namespace rigcast {
 

@@ -5,9 +5,9 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "rigcast/io/character.h"
-#include "rigcast/io/status.h"
+#include "rigcast/core/status.h"
 #include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/rig/character.h"
 
 namespace rigcast {
 

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
 # One test executable per module folder (tests/io, tests/pca, ...), mirroring the source tree.
-foreach(module io pca retarget cli)
+foreach(module take rig pca retarget perception app cli)
   file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp")
   if(NOT srcs)
     continue()
@@ -15,7 +15,7 @@ foreach(module io pca retarget cli)
     target_compile_options(rigcast_${module}_tests PRIVATE -O1 -fno-sanitize=undefined)
   endif()
   target_include_directories(rigcast_${module}_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
-  target_link_libraries(rigcast_${module}_tests PRIVATE rigcast::retarget rigcast::pca rigcast::io
+  target_link_libraries(rigcast_${module}_tests PRIVATE rigcast::app
                         GTest::gtest_main nlohmann_json::nlohmann_json rigcast_warnings)
   target_compile_definitions(rigcast_${module}_tests PRIVATE
     RIGCAST_SHARED_DATA_DEFAULT="${RIGCAST_SHARED_DATA}"
@@ -23,7 +23,7 @@ foreach(module io pca retarget cli)
     RIGCAST_EXE="$<TARGET_FILE:rigcast>"
     RIGCAST_VERSION_STRING="${PROJECT_VERSION}"
     RIGCAST_TOOLS_DIR="${RIGCAST_TOOLS_DIR}")
-  if(module STREQUAL "retarget" OR module STREQUAL "io")
+  if(module MATCHES "^(retarget|rig|app)$")
     target_link_libraries(rigcast_${module}_tests PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
   endif()
   add_dependencies(rigcast_${module}_tests rigcast)
@@ -59,7 +59,7 @@ endif()
 find_program(CLANG_FORMAT clang-format)
 if(CLANG_FORMAT)
   add_test(NAME clang_format
-           COMMAND sh -c "find io pca retarget cli tests bench fuzz -name '*.cpp' -o -name '*.h' | xargs '${CLANG_FORMAT}' --dry-run -Werror"
+           COMMAND sh -c "find core take rig media pca retarget perception app cli tests bench fuzz -name '*.cpp' -o -name '*.h' | xargs '${CLANG_FORMAT}' --dry-run -Werror"
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
 
@@ -73,3 +73,12 @@ foreach(t take_import map_editor result_import retarget_failure)
                    --source ${PROJECT_SOURCE_DIR})
   set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+
+# The folders' dependency arrows, installed headers that include internal ones, and flag names
+# outside cli/ (README: "How the code is organised").
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME layout_check
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layout_check.py
+                   ${PROJECT_SOURCE_DIR})
+endif()

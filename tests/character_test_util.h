@@ -3,7 +3,7 @@
 
 #include <Eigen/Core>
 
-#include "rigcast/io/character.h"
+#include "rigcast/rig/character.h"
 
 namespace rigcast::test {
 

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "rigcast/io/c3d_parameters.h"
-#include "rigcast/io/c3d_write.h"
+#include "rigcast/take/c3d_parameters.h"
+#include "rigcast/take/c3d_write.h"
 #include "test_util.h"
 
 namespace rigcast {

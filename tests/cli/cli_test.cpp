@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "rigcast/io/take_io.h"
+#include "rigcast/take/take_io.h"
 #include "test_util.h"
 
 namespace rigcast {

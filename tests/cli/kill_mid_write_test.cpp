@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <thread>
 
-#include "rigcast/io/marker_take.h"
-#include "rigcast/io/take_io.h"
+#include "rigcast/take/marker_take.h"
+#include "rigcast/take/take_io.h"
 #include "test_util.h"
 
 extern char** environ;

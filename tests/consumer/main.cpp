@@ -1,6 +1,6 @@
 // A program outside the rigcast tree: builds against the installed package and round-trips a
 // take through the C3D writer and reader.
-#include <rigcast/io/take_io.h>
+#include <rigcast/take/take_io.h>
 
 #include <cstdio>
 #include <string>

@@ -4,10 +4,10 @@
 
 #include <cmath>
 
-#include "rigcast/io/take_io.h"
 #include "rigcast/pca/evaluation.h"
 #include "rigcast/pca/marker_selection.h"
-#include "rigcast/pca/stabilize.h"
+#include "rigcast/take/stabilize.h"
+#include "rigcast/take/take_io.h"
 #include "test_util.h"
 
 namespace rigcast {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/marker_take.h"
+#include "rigcast/take/marker_take.h"
 
 namespace rigcast::test {
 

@@ -1,7 +1,7 @@
 // Blendshape solve: identity on rig-generated motion, masks, bounds, fixed targets, smoothing
 // (jitter, time symmetry), and checks against independent implementations (normal equations,
 // a dense solve of the whole clip, KKT conditions).
-#include "rigcast/retarget/blendshape_solve.h"
+#include "rigcast/retarget/solve/blendshape_solve.h"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // The bone solve on a synthetic skinned face whose hierarchy looks like the Rocketbox glTF
 // (a root with scale 0.01 and a -90 degree rotation above the head): known joint motion is
 // solved back from the skinned points, with and without smoothing, limits, missing markers.
-#include "rigcast/retarget/bone_solve.h"
+#include "rigcast/retarget/solve/bone_solve.h"
 
 #include <gtest/gtest.h>
 

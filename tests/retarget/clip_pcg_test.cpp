@@ -3,7 +3,7 @@
 // active bounds (solution, gradient and multipliers of the KKT system), the active-set step, and
 // the portable, AVX2 and AVX-512 builds computing the same bits; in double and in float, for
 // column lengths fixed at compile time (up to 64 modes) and not.
-#include "rigcast/retarget/clip_pcg.h"
+#include "rigcast/retarget/solve/clip_pcg.h"
 
 #include <gtest/gtest.h>
 

@@ -67,7 +67,7 @@ TEST(CorrespondenceMapJoints, ErrorsNameTheField) {
 // (nlohmann's value() with a typed default) instead of returning an error.
 TEST(CorrespondenceMapRegression, FormatThatIsNotAStringIsAnError) {
   const std::string path =
-      std::string(RIGCAST_SOURCE_DIR) + "/tests/io/regressions/fuzz_map_format_not_a_string.json";
+      std::string(RIGCAST_SOURCE_DIR) + "/tests/regressions/fuzz_map_format_not_a_string.json";
   std::ifstream f(path, std::ios::binary);
   ASSERT_TRUE(f) << path;
   const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());

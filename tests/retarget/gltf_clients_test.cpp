@@ -17,10 +17,10 @@
 
 #include "character_test_util.h"
 #include "retarget_test_util.h"
-#include "rigcast/io/character_io.h"
-#include "rigcast/io/take_io.h"
-#include "rigcast/retarget/map_init.h"
-#include "rigcast/retarget/retarget_command.h"
+#include "rigcast/app/map_init.h"
+#include "rigcast/app/retarget_command.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace rigcast {
 namespace {

@@ -6,10 +6,10 @@
 #include <filesystem>
 
 #include "retarget_test_util.h"
-#include "rigcast/io/animated_gltf.h"
-#include "rigcast/io/character_io.h"
-#include "rigcast/io/take_io.h"
-#include "rigcast/retarget/retarget_command.h"
+#include "rigcast/app/retarget_command.h"
+#include "rigcast/rig/animated_gltf.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace rigcast {
 namespace {

@@ -8,12 +8,13 @@
 #include <sstream>
 
 #include "retarget_test_util.h"
-#include "rigcast/io/character_io.h"
-#include "rigcast/io/take_io.h"
+#include "rigcast/app/map_init.h"
+#include "rigcast/app/retarget_command.h"
 #include "rigcast/retarget/correspondence_map.h"
-#include "rigcast/retarget/map_init.h"
-#include "rigcast/retarget/retarget_command.h"
+#include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace rigcast {
 namespace {

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "rigcast/io/character.h"
-#include "rigcast/retarget/bone_solve.h"
+#include "rigcast/retarget/solve/bone_solve.h"
+#include "rigcast/rig/character.h"
 
 namespace rigcast::test {
 

@@ -1,6 +1,6 @@
 // The sweep inverse of small SPD blocks: against Eigen's LLT inverse, odd and even sizes, an
 // ill-conditioned block, the strict upper triangle left alone, and non-SPD input refused.
-#include "rigcast/retarget/spd_sweep.h"
+#include "rigcast/retarget/solve/spd_sweep.h"
 
 #include <gtest/gtest.h>
 

@@ -1,0 +1,133 @@
+#include "rigcast/app/map_init.h"
+
+#include <cmath>
+#include <filesystem>
+#include <regex>
+
+#include "rigcast/core/atomic_file.h"
+#include "rigcast/retarget/similarity_fit.h"
+#include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
+
+namespace rigcast {
+
+Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
+  if (o.landmarks.size() < 3)
+    return InvalidInput("option 'landmark': expected at least 3 MARKER=VERTEX pairs, found " +
+                        std::to_string(o.landmarks.size()));
+  RIGCAST_RETURN_IF_ERROR(check_not_same_file(o.markers, o.out));
+  RIGCAST_RETURN_IF_ERROR(check_not_same_file(o.character, o.out));
+  auto take = read_take(o.markers);
+  if (!take.ok()) return take.status();
+  if (o.frame < 0 || o.frame >= take->frame_count())
+    return InvalidInput(o.markers + ": option 'frame': expected 0.." +
+                        std::to_string(take->frame_count() - 1) + ", found " +
+                        std::to_string(o.frame));
+  auto character = load_character(o.character, o.neutral);
+  if (!character.ok()) return character.status();
+  CorrespondenceMap map;
+  map.mesh = o.mesh;
+  auto mesh_index = map_mesh_index(*character, map);
+  if (!mesh_index.ok()) return mesh_index.status();
+  const CharacterMesh& mesh = character->meshes[*mesh_index];
+  map.mesh = mesh.name.empty() ? std::to_string(*mesh_index) : mesh.name;
+
+  auto marker_index = [&](const std::string& name) -> Expected<int> {
+    const auto it = std::find(take->names.begin(), take->names.end(), name);
+    if (it == take->names.end())
+      return InvalidInput(o.markers + ": marker '" + name + "': expected in the take, not found");
+    const int m = static_cast<int>(it - take->names.begin());
+    if (!take->valid(m, o.frame))
+      return InvalidInput(o.markers + ": marker '" + name + "' frame " + std::to_string(o.frame) +
+                          ": expected a valid position, found a gap");
+    return m;
+  };
+  Eigen::Matrix3Xd src(3, o.landmarks.size()), dst(3, o.landmarks.size());
+  for (size_t i = 0; i < o.landmarks.size(); ++i) {
+    auto m = marker_index(o.landmarks[i].first);
+    if (!m.ok()) return m.status();
+    const int v = o.landmarks[i].second;
+    if (v < 0 || v >= mesh.neutral.cols())
+      return InvalidInput("option 'landmark' " + o.landmarks[i].first + "=" + std::to_string(v) +
+                          ": expected a vertex below " + std::to_string(mesh.neutral.cols()) +
+                          " (mesh '" + mesh.name + "')");
+    src.col(i) = take->positions.block<3, 1>(3 * *m, o.frame);
+    dst.col(i) = mesh.neutral.col(v);
+  }
+  auto fit = similarity_fit(src, dst);
+  if (!fit.ok()) return InvalidInput("option 'landmark': " + fit.status().message());
+
+  std::regex drop;
+  if (!o.drop.empty()) {
+    try {
+      drop = std::regex(o.drop, std::regex::ECMAScript);
+    } catch (const std::regex_error&) {
+      return InvalidInput("option 'drop' '" + o.drop + "': not a valid regular expression");
+    }
+  }
+  double snap_sum = 0, snap_max = 0;
+  for (int m = 0; m < take->marker_count(); ++m) {
+    const std::string& name = take->names[m];
+    if (!o.drop.empty() && std::regex_match(name, drop)) continue;
+    if (!take->valid(m, o.frame)) {
+      if (log)
+        log->push_back("warning: marker '" + name +
+                       "' has no position in the neutral frame; left out");
+      continue;
+    }
+    MarkerCorrespondence c;
+    c.name = name;
+    const auto lm = std::find_if(o.landmarks.begin(), o.landmarks.end(),
+                                 [&](const auto& l) { return l.first == name; });
+    if (lm != o.landmarks.end()) {
+      c.vertex = lm->second;
+    } else {
+      const Eigen::Vector3d x =
+          fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, o.frame) +
+          fit->translation;
+      const SurfaceHit hit = closest_surface_point(mesh, x);
+      if (hit.triangle < 0)
+        return InvalidInput(o.character + ": mesh '" + mesh.name + "' has no triangles");
+      int corner = -1;
+      hit.barycentric.maxCoeff(&corner);
+      if (hit.barycentric[corner] > 1 - 1e-9) {
+        c.vertex = mesh.triangles(corner, hit.triangle);
+      } else {
+        c.triangle = hit.triangle;
+        c.barycentric = hit.barycentric;
+      }
+      snap_sum += hit.distance * hit.distance;
+      snap_max = std::max(snap_max, hit.distance);
+    }
+    map.markers.push_back(c);
+  }
+  // Millimetres per mesh unit: the decade nearest to the fitted scale (faces differ in size,
+  // units come in decades).
+  map.mesh_unit_mm = std::pow(10.0, std::round(std::log10(1.0 / fit->scale)));
+  std::error_code ec;
+  const auto map_dir = std::filesystem::absolute(o.out).parent_path();
+  auto rel = std::filesystem::relative(std::filesystem::absolute(o.markers), map_dir, ec);
+  map.neutral_take =
+      ec || rel.empty() ? std::filesystem::absolute(o.markers).string() : rel.string();
+  map.neutral_frame = o.frame;
+  map.stabilize = o.stabilize;
+  // A little ridge keeps the solve well posed when targets overlap at the markers (visemes and
+  // ARKit shapes of one rig often do); it scales with the rig (see blendshape_solve.h).
+  map.l2 = 1e-3;
+  map.file = o.out;
+  RIGCAST_RETURN_IF_ERROR(save_correspondence_map(map, o.out));
+  if (log) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%s: %zu markers on mesh '%s'; similarity scale %.5g (mesh unit = %g mm), "
+                  "landmark RMS %.4g, snap distance RMS %.4g max %.4g (mesh units)",
+                  o.out.c_str(), map.markers.size(), map.mesh.c_str(), fit->scale, map.mesh_unit_mm,
+                  fit->rms, std::sqrt(snap_sum / std::max<size_t>(1, map.markers.size())),
+                  snap_max);
+    log->push_back(buf);
+  }
+  return Status::Ok();
+}
+
+}  // namespace rigcast

@@ -1,0 +1,30 @@
+// `rigcast retarget`: marker takes (or PCA parameter files) onto one character through its
+// correspondence map, written as an animated glTF with one animation per clip.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rigcast/core/status.h"
+#include "rigcast/retarget/pipeline.h"
+#include "rigcast/take/take_read_options.h"
+
+namespace rigcast {
+
+struct RetargetOptions {
+  std::string character;
+  std::string neutral;  // OBJ-folder characters: the neutral shape's file name
+  std::string map;
+  std::vector<std::string> takes;   // marker takes, one clip each (named after the file stem)
+  std::vector<std::string> params;  // or PCA parameter files (with basis + speaker)
+  std::string basis, speaker;
+  bool static_only = false;
+  std::string solver;  // overrides the map's solver type when set
+  std::string out;     // .glb or .gltf
+  std::string report;  // optional JSON report
+  TakeReadOptions read;
+};
+
+Status retarget(const RetargetOptions& options, std::vector<std::string>* log);
+
+}  // namespace rigcast

@@ -1,0 +1,128 @@
+#include "rigcast/core/atomic_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+namespace rigcast {
+
+namespace {
+
+// Flushes, syncs and closes f; the first failure wins.
+Status finish(std::FILE* f, const std::string& path) {
+  Status s = Status::Ok();
+  if (std::fflush(f) != 0) s = IoError(path + ": write failed: " + std::strerror(errno));
+  if (s.ok() && ::fsync(::fileno(f)) != 0 && errno != EINVAL)
+    s = IoError(path + ": fsync failed: " + std::strerror(errno));
+  if (std::fclose(f) != 0 && s.ok()) s = IoError(path + ": close failed: " + std::strerror(errno));
+  return s;
+}
+
+std::string directory_of(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+// An unnamed file in the output's directory (Linux O_TMPFILE): nothing is visible until it is
+// linked, so even SIGKILL mid-write leaves no temporary file behind. -1 where unsupported.
+int unnamed_file(const std::string& path) {
+#ifdef O_TMPFILE
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  return ::open(directory_of(path).c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666 & ~mask);
+#else
+  (void)path;
+  return -1;
+#endif
+}
+
+// Gives the unnamed file `fd` the name `path`, replacing a file already there: linked under a
+// temporary name first (linkat cannot replace), then renamed over the target.
+Status link_into_place(int fd, const std::string& path) {
+  const std::string proc = "/proc/self/fd/" + std::to_string(fd);
+  if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, path.c_str(), AT_SYMLINK_FOLLOW) == 0)
+    return Status::Ok();
+  if (errno != EEXIST)
+    return IoError(path + ": cannot link the output into place: " + std::strerror(errno));
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const std::string tmp =
+        path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(attempt);
+    if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, tmp.c_str(), AT_SYMLINK_FOLLOW) != 0) {
+      if (errno == EEXIST) continue;
+      return IoError(path + ": cannot link the output into place: " + std::strerror(errno));
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+      const int e = errno;
+      ::unlink(tmp.c_str());
+      return IoError(path + ": cannot rename the output into place: " + std::strerror(e));
+    }
+    return Status::Ok();
+  }
+  return IoError(path + ": cannot find a free temporary name beside it");
+}
+
+}  // namespace
+
+Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write) {
+  if (const int ufd = unnamed_file(path); ufd >= 0) {
+    // Keep a second descriptor for linkat: fclose() closes the stream's own.
+    const int keep = ::dup(ufd);
+    std::FILE* f = keep >= 0 ? ::fdopen(ufd, "wb") : nullptr;
+    if (!f) {
+      ::close(ufd);
+      if (keep >= 0) ::close(keep);
+      return IoError(path + ": cannot open an output file: " + std::strerror(errno));
+    }
+    std::setvbuf(f, nullptr, _IOFBF, 1 << 20);  // writers emit many small pieces
+    Status s = write(f);
+    const Status done = finish(f, path);
+    if (s.ok()) s = done;
+    if (s.ok()) s = link_into_place(keep, path);
+    ::close(keep);  // an unlinked file vanishes with its last descriptor
+    return s;
+  }
+  std::string tmpl = path + ".tmp.XXXXXX";
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) return IoError(path + ": cannot create a temporary file: " + std::strerror(errno));
+  const std::string tmp(name.data());
+  std::FILE* f = ::fdopen(fd, "wb");
+  if (!f) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return IoError(path + ": cannot open the temporary file: " + std::strerror(errno));
+  }
+  std::setvbuf(f, nullptr, _IOFBF, 1 << 20);
+  Status s = write(f);
+  const Status done = finish(f, path);
+  if (s.ok()) s = done;
+  // mkstemp makes 0600 files; outputs are ordinary files.
+  if (s.ok()) {
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    ::chmod(tmp.c_str(), 0666 & ~mask);
+  }
+  if (s.ok() && std::rename(tmp.c_str(), path.c_str()) != 0)
+    s = IoError(path + ": cannot rename the temporary file into place: " + std::strerror(errno));
+  if (!s.ok()) ::unlink(tmp.c_str());
+  return s;
+}
+
+Status check_not_same_file(const std::string& input, const std::string& output) {
+  if (input == output) return InvalidInput(output + ": output would overwrite the input");
+  struct stat a {
+  }, b{};
+  if (::stat(input.c_str(), &a) == 0 && ::stat(output.c_str(), &b) == 0 && a.st_dev == b.st_dev &&
+      a.st_ino == b.st_ino)
+    return InvalidInput(output + ": output is the same file as the input " + input);
+  return Status::Ok();
+}
+
+}  // namespace rigcast

@@ -1,0 +1,23 @@
+// Outputs appear whole or not at all: written to an unnamed file in the target's directory
+// (O_TMPFILE), flushed and synced, then linked into place (renamed over an existing target). A
+// crash, SIGKILL or an error leaves neither a partial output nor a temporary file behind. Where
+// O_TMPFILE is unsupported, a named temporary file beside the target is renamed instead.
+#pragma once
+
+#include <cstdio>
+#include <functional>
+#include <string>
+
+#include "rigcast/core/status.h"
+
+namespace rigcast {
+
+// Calls write(FILE*) on a temporary file in the directory of `path`, then renames it to `path`.
+// On any failure (including write() returning an error) the temporary file is removed.
+Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write);
+
+// An error when `output` names the same file as `input` (same path or same inode), so a
+// command never overwrites what it reads.
+Status check_not_same_file(const std::string& input, const std::string& output);
+
+}  // namespace rigcast

@@ -1,0 +1,144 @@
+// The "blendshape" RigSolver: the bounded, smoothed least-squares solve of blendshape_solve over
+// the map's mesh's morph targets; every other mesh with targets of the same names (teeth,
+// eyes, ...) gets the same weight curves.
+#include <chrono>
+#include <limits>
+#include <unordered_map>
+
+#include "rigcast/retarget/rig_solver.h"
+#include "rigcast/retarget/solve/blendshape_solve.h"
+#include "rigcast/retarget/solvers/rig_bindings.h"
+#include "rigcast/retarget/surface_points.h"
+
+namespace rigcast {
+namespace {
+
+class BlendshapeRigSolver final : public RigSolver {
+ public:
+  const char* type() const override { return "blendshape"; }
+
+  static Expected<std::unique_ptr<RigSolver>> make(const RigBinding& b) {
+    auto solver = blendshape_binding(b);
+    if (!solver.ok()) return solver.status();
+    auto out = std::unique_ptr<BlendshapeRigSolver>(new BlendshapeRigSolver(b, std::move(*solver)));
+    return std::unique_ptr<RigSolver>(std::move(out));
+  }
+
+  Status solve(const Eigen::MatrixXd& targets, AnimationClip& clip,
+               ClipReport& report) const override {
+    Eigen::MatrixXd w;
+    BlendshapeSolveReport r;
+    const auto t0 = std::chrono::steady_clock::now();
+    RIGCAST_RETURN_IF_ERROR(blendshape_solve(solver_, targets, w, &r));
+    report.solve_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    set_fit(report, binding_.map->mesh_unit_mm, r.fit_rmse_mm, r.max_error_mm, r.jitter, w.cols());
+    weight_channels(binding_, std::move(w), clip);
+    return Status::Ok();
+  }
+
+ private:
+  BlendshapeRigSolver(const RigBinding& b, BlendshapeSolver s)
+      : binding_(b), solver_(std::move(s)) {}
+  RigBinding binding_;
+  BlendshapeSolver solver_;
+};
+
+}  // namespace
+
+Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
+                                              const std::vector<uint8_t>* held) {
+  const Character& c = *b.character;
+  const CorrespondenceMap& map = *b.map;
+  const CharacterMesh& mesh = c.meshes[b.mesh];
+  const int k = static_cast<int>(mesh.targets.size());
+  if (k == 0)
+    return InvalidInput(c.file + ": mesh '" + mesh.name +
+                        "': expected morph targets for the blendshape solver, found none");
+  std::unordered_map<std::string, int> index;
+  for (int i = 0; i < k; ++i) index.emplace(mesh.targets[i].name, i);
+  auto find = [&](const std::string& name, const std::string& field) -> Expected<int> {
+    auto it = index.find(map.mesh_target(name));
+    if (it == index.end())
+      return InvalidInput(map.file + ": " + field + ": expected a morph target of mesh '" +
+                          mesh.name + "', found '" + name + "'");
+    return it->second;
+  };
+  BlendshapeSolverSettings s;
+  s.l2 = map.l2, s.l1 = map.l1, s.smoothing = map.smoothing;
+  for (const auto& t : map.solver_targets) {
+    auto i = find(t, "solver.targets");
+    if (!i.ok()) return i.status();
+    s.targets.push_back(*i);
+  }
+  if (!map.bounds.empty()) {
+    s.lower_bounds = Eigen::VectorXd::Constant(k, s.lower);
+    s.upper_bounds = Eigen::VectorXd::Constant(k, s.upper);
+    for (const auto& [name, lh] : map.bounds) {
+      auto i = find(name, "solver.bounds." + name);
+      if (!i.ok()) return i.status();
+      s.lower_bounds[*i] = lh.first, s.upper_bounds[*i] = lh.second;
+    }
+  }
+  if (!map.fixed.empty()) {
+    s.fixed = Eigen::VectorXd::Constant(k, std::numeric_limits<double>::quiet_NaN());
+    for (const auto& [name, v] : map.fixed) {
+      auto i = find(name, "solver.fixed." + name);
+      if (!i.ok()) return i.status();
+      s.fixed[*i] = v;
+    }
+  }
+  const Eigen::MatrixXd d = surface_deltas(mesh, map);
+  if (s.targets.empty()) {
+    // Targets that move no correspondence point cannot be seen in the markers: hold them at 0
+    // instead of leaving the solve singular (eye looks, tongue, ...).
+    const Eigen::VectorXd norms = d.colwise().norm();
+    const double big = norms.maxCoeff();
+    for (int i = 0; i < k; ++i)
+      if (norms[i] > 1e-6 * big && !(held && (*held)[i])) s.targets.push_back(i);
+    if (s.targets.empty())
+      return InvalidInput(map.file + ": solver: every target of mesh '" + mesh.name +
+                          "' is held (none moves a correspondence point apart from the bones)");
+  }
+  const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
+  auto solver = blendshape_precomputation(d, y0, s);
+  if (!solver.ok()) return InvalidInput(map.file + ": solver: " + solver.status().message());
+  return std::move(*solver);
+}
+
+void weight_channels(const RigBinding& b, Eigen::MatrixXd&& w, AnimationClip& clip) {
+  const Character& c = *b.character;
+  const CharacterMesh& mesh = c.meshes[b.mesh];
+  std::unordered_map<std::string, int> row;
+  for (size_t i = 0; i < mesh.targets.size(); ++i)
+    row.emplace(mesh.targets[i].name, static_cast<int>(i));
+  // The other meshes' rows first, then w itself moves into the bound mesh's channel; channels
+  // stay in mesh order.
+  std::vector<Eigen::MatrixXd> values(c.meshes.size());
+  std::vector<uint8_t> driven(c.meshes.size(), 0);
+  for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
+    if (static_cast<int>(mi) == b.mesh) continue;
+    const CharacterMesh& other = c.meshes[mi];
+    for (size_t j = 0; j < other.targets.size(); ++j)
+      if (auto it = row.find(other.targets[j].name); it != row.end()) {
+        if (!driven[mi]) values[mi] = Eigen::MatrixXd::Zero(other.targets.size(), w.cols());
+        values[mi].row(j) = w.row(it->second);
+        driven[mi] = 1;
+      }
+  }
+  values[b.mesh] = std::move(w);
+  driven[b.mesh] = 1;
+  for (size_t mi = 0; mi < c.meshes.size(); ++mi) {
+    if (!driven[mi]) continue;
+    const std::vector<int>& nodes = c.meshes[mi].nodes;
+    for (size_t k = 0; k < nodes.size(); ++k)
+      clip.weights.push_back(
+          {nodes[k], k + 1 == nodes.size() ? std::move(values[mi]) : values[mi]});
+  }
+}
+
+Expected<std::unique_ptr<RigSolver>> make_blendshape_rig_solver(const RigBinding& binding) {
+  return BlendshapeRigSolver::make(binding);
+}
+
+}  // namespace rigcast
