@@ -110,7 +110,8 @@ target_link_libraries(rigcast_pca PRIVATE TBB::tbb)
 # retarget: correspondence maps, RBF warp, the pipeline, rig solvers (solvers/) and their
 # numerics (solve/).
 rigcast_module(retarget rigcast::rig rigcast::take nlohmann_json::nlohmann_json
-               INTERNAL solvers/rig_bindings.h solve/clip_pcg.h solve/spd_sweep.h)
+               INTERNAL solvers/rig_bindings.h solve/clip_pcg.h solve/spd_sweep.h
+                        solve/clip_frames.h solve/clip_solver.h solve/banded_clip.h)
 # perception: the paper's perceptual test: plans, votes, Wilcoxon tests.
 rigcast_module(perception rigcast::pca rigcast::media nlohmann_json::nlohmann_json)
 # app: what each subcommand does with files (convert, evaluate + reports, map init, retarget,
