@@ -1,7 +1,5 @@
 #include "rigcast/app/evaluation_report.h"
 
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,9 +16,8 @@
 #include <set>
 
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/core/subprocess.h"
 #include "rigcast/media/svg_chart.h"
-
-extern char** environ;
 
 namespace rigcast {
 namespace {
@@ -360,11 +357,7 @@ std::string report_html(const PcaEvaluation& ev, const EvaluationReportOptions& 
 }
 
 Status write_text(const fs::path& path, const std::string& text) {
-  Status s = write_file_atomic(path.string(), [&](std::FILE* f) -> Status {
-    if (!text.empty() && std::fwrite(text.data(), 1, text.size(), f) != text.size())
-      return IoError(path.string() + ": write failed: " + std::strerror(errno));
-    return Status::Ok();
-  });
+  Status s = write_text_atomic(path.string(), text);
   if (!s.ok()) return Status(s.code(), "evaluation report: " + s.message());
   return s;
 }
@@ -399,29 +392,15 @@ std::string convert_to_png(const std::string& exe, const fs::path& svg, const fs
   ::close(fd);
   const std::string tmp(name.data());
   const std::string svg_path = svg.string();
-  std::vector<std::string> args = {exe, "-f", "png", "-o", tmp, svg_path};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
+  SpawnOptions so;
+  so.search_path = false;
+  auto child = spawn({exe, "-f", "png", "-o", tmp, svg_path}, so);
   std::string error;
-  if (rc != 0) {
-    error = "cannot run " + exe + ": " + std::strerror(rc);
+  if (!child.ok()) {
+    error = "cannot run " + exe + ": " + child.status().message();
   } else {
-    int status = 0;
-    pid_t w;
-    do {
-      w = ::waitpid(pid, &status, 0);
-    } while (w < 0 && errno == EINTR);
-    if (w < 0)
+    const int status = wait_status(child->pid);
+    if (status < 0)
       error = "waiting for " + exe + " failed: " + std::strerror(errno);
     else if (WIFSIGNALED(status))
       error = exe + " was killed by signal " + std::to_string(WTERMSIG(status));

@@ -97,11 +97,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   }
   if (!o.report.empty()) {
     const std::string text = rep.dump(2) + "\n";
-    RIGCAST_RETURN_IF_ERROR(write_file_atomic(o.report, [&](std::FILE* f) -> Status {
-      return std::fwrite(text.data(), 1, text.size(), f) == text.size()
-                 ? Status::Ok()
-                 : IoError(o.report + ": write failed");
-    }));
+    RIGCAST_RETURN_IF_ERROR(write_text_atomic(o.report, text));
   }
   if (log) log->push_back(o.out + ": " + std::to_string(clips.size()) + " animation(s)");
   return Status::Ok();

@@ -29,13 +29,6 @@ void add_read_options(CLI::App* cmd, TakeReadOptions* read) {
       ->check(CLI::PositiveNumber);
 }
 
-bool is_character_path(const std::string& path) {
-  if (std::filesystem::is_directory(path)) return true;
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".glb" || ext == ".gltf" || ext == ".fbx" || ext == ".dae" || ext == ".obj";
-}
-
 int run_character_info(const InfoOptions& o) {
   auto c = load_character(o.file);
   if (!c.ok()) return report(c.status());

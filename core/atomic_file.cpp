@@ -125,4 +125,12 @@ Status check_not_same_file(const std::string& input, const std::string& output) 
   return Status::Ok();
 }
 
+Status write_text_atomic(const std::string& path, const std::string& text) {
+  return write_file_atomic(path, [&](std::FILE* f) -> Status {
+    if (!text.empty() && std::fwrite(text.data(), 1, text.size(), f) != text.size())
+      return IoError(path + ": write failed: " + std::strerror(errno));
+    return Status::Ok();
+  });
+}
+
 }  // namespace rigcast

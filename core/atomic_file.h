@@ -16,6 +16,9 @@ namespace rigcast {
 // On any failure (including write() returning an error) the temporary file is removed.
 Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write);
 
+// `text` written to `path` through write_file_atomic; an error names the path.
+Status write_text_atomic(const std::string& path, const std::string& text);
+
 // An error when `output` names the same file as `input` (same path or same inode), so a
 // command never overwrites what it reads.
 Status check_not_same_file(const std::string& input, const std::string& output);

@@ -1,9 +1,6 @@
 #include "rigcast/media/video_encode.h"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -12,56 +9,26 @@
 #include <random>
 #include <vector>
 
+#include "rigcast/core/subprocess.h"
 #include "rigcast/media/png_image.h"
-
-extern char** environ;
 
 namespace rigcast {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Runs argv with stdin from a new pipe (returned) or /dev/null, stderr (and, when asked,
+// Runs args with stdin from a new pipe (returned) or /dev/null, stderr (and, when asked,
 // stdout) into log_path.
 Expected<std::pair<pid_t, std::FILE*>> spawn_with_pipe(const std::vector<std::string>& args,
                                                        const std::string& log_path, bool want_pipe,
                                                        bool stdout_to_log = false) {
-  int fds[2] = {-1, -1};
-  if (want_pipe && pipe(fds) != 0) return IoError("ffmpeg: cannot create a pipe");
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  if (want_pipe) {
-    posix_spawn_file_actions_adddup2(&fa, fds[0], 0);
-    posix_spawn_file_actions_addclose(&fa, fds[1]);
-    posix_spawn_file_actions_addclose(&fa, fds[0]);
-  } else {
-    posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  }
-  posix_spawn_file_actions_addopen(&fa, 2, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (stdout_to_log)
-    posix_spawn_file_actions_adddup2(&fa, 2, 1);
-  else
-    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (want_pipe) close(fds[0]);
-  if (rc != 0) {
-    if (want_pipe) close(fds[1]);
-    return IoError(args[0] + ": cannot start (" + std::to_string(rc) + ")");
-  }
-  std::FILE* f = want_pipe ? fdopen(fds[1], "wb") : nullptr;
-  return std::make_pair(pid, f);
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  SpawnOptions o;
+  o.stdin_pipe = want_pipe;
+  o.stderr_path = log_path;
+  o.stdout_to_stderr = stdout_to_log;
+  auto c = spawn(args, o);
+  if (!c.ok()) return c.status();
+  return std::make_pair(c->pid, c->stdin_pipe);
 }
 
 std::string first_line(const std::string& path) {

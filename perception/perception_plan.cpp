@@ -24,14 +24,6 @@ std::string two(int v) {
   return buf;
 }
 
-Status write_text(const fs::path& path, const std::string& text) {
-  return write_file_atomic(path.string(), [&](std::FILE* f) {
-    if (std::fwrite(text.data(), 1, text.size(), f) != text.size())
-      return IoError(path.string() + ": write failed");
-    return Status::Ok();
-  });
-}
-
 }  // namespace
 
 std::string subject_file_name(int subject, int subjects) {
@@ -248,10 +240,10 @@ Status write_perception_plan(const PerceptionPlan& plan, const std::string& dir)
               plan.comparisons[id - 1].video + "\n";
     }
     RIGCAST_RETURN_IF_ERROR(
-        write_text(fs::path(dir) / subject_file_name(s + 1, plan.subjects), list));
+        write_text_atomic(fs::path(dir) / subject_file_name(s + 1, plan.subjects), list));
   }
-  RIGCAST_RETURN_IF_ERROR(write_text(fs::path(dir) / "key.csv", key));
-  RIGCAST_RETURN_IF_ERROR(write_text(fs::path(dir) / "plan.json", j.dump(2) + "\n"));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(fs::path(dir) / "key.csv", key));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(fs::path(dir) / "plan.json", j.dump(2) + "\n"));
   // Playlists of an earlier plan with more subjects would outlive it: remove them.
   std::set<std::string> current;
   for (int s = 1; s <= plan.subjects; ++s) current.insert(subject_file_name(s, plan.subjects));

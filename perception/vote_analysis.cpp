@@ -19,14 +19,6 @@ namespace fs = std::filesystem;
 const char* kBlack = "\u25A0";  // ■
 const char* kWhite = "\u25A1";  // □
 
-Status write_text(const fs::path& path, const std::string& text) {
-  return write_file_atomic(path.string(), [&](std::FILE* f) {
-    if (std::fwrite(text.data(), 1, text.size(), f) != text.size())
-      return IoError(path.string() + ": write failed");
-    return Status::Ok();
-  });
-}
-
 std::string pct(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f", v);
@@ -385,14 +377,14 @@ Status write_vote_report(const VoteAnalysis& a, const std::string& dir, const st
   if (ec) return IoError(dir + ": cannot create directory: " + ec.message());
   const fs::path root(dir);
   const std::string fig5 = fig5_svg(a);
-  RIGCAST_RETURN_IF_ERROR(write_text(root / "per_bin.csv", bin_rows_csv(a.per_bin, false)));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(root / "per_bin.csv", bin_rows_csv(a.per_bin, false)));
   RIGCAST_RETURN_IF_ERROR(
-      write_text(root / "per_bin_method.csv", bin_rows_csv(a.per_bin_method, true)));
-  RIGCAST_RETURN_IF_ERROR(write_text(root / "bin_pairs.csv", pairs_csv(a)));
-  RIGCAST_RETURN_IF_ERROR(write_text(root / "table2.txt", table2_text(a)));
-  RIGCAST_RETURN_IF_ERROR(write_text(root / "fig5_votes.svg", fig5));
-  RIGCAST_RETURN_IF_ERROR(write_text(root / "chosen_k.json", chosen_json(a)));
-  return write_text(root / "report.html", report_html(a, fig5, source));
+      write_text_atomic(root / "per_bin_method.csv", bin_rows_csv(a.per_bin_method, true)));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(root / "bin_pairs.csv", pairs_csv(a)));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(root / "table2.txt", table2_text(a)));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(root / "fig5_votes.svg", fig5));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(root / "chosen_k.json", chosen_json(a)));
+  return write_text_atomic(root / "report.html", report_html(a, fig5, source));
 }
 
 }  // namespace rigcast

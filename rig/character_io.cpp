@@ -24,15 +24,27 @@ bool starts_with_glb_magic(const std::string& path) {
   return ok && magic[0] == 'g' && magic[1] == 'l' && magic[2] == 'T' && magic[3] == 'F';
 }
 
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  return ext;
+}
+
 }  // namespace
+
+bool is_character_path(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return true;
+  const std::string ext = lower_extension(path);
+  return ext == ".glb" || ext == ".gltf" || ext == ".fbx" || ext == ".dae" || ext == ".obj";
+}
 
 Expected<Character> load_character(const std::string& path, const std::string& neutral) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return load_obj_folder_character(path, neutral);
   if (!std::filesystem::exists(path, ec)) return IoError(path + ": cannot open: no such file");
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  const std::string ext = lower_extension(path);
   if (ext == ".gltf" || ext == ".glb" || starts_with_glb_magic(path))
     return load_gltf_character(path);
   return load_assimp_character(path);

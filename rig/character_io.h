@@ -14,6 +14,10 @@ namespace rigcast {
 // OBJ, ...).
 Expected<Character> load_character(const std::string& path, const std::string& neutral = "");
 
+// True for a folder (OBJ shapes) or a file whose extension names a character format (.glb,
+// .gltf, .fbx, .dae, .obj, in any case): how `rigcast info` tells characters from takes.
+bool is_character_path(const std::string& path);
+
 // JSON object: file, format, nodes (count), meshes [{name, vertices, triangles,
 // primitives: [{offset, vertices}], morph_targets: [names], skinned}], skins [{name, joints:
 // [names]}], joints (the joint names of all skins, first occurrence order), animations (names).

@@ -20,20 +20,14 @@ std::string_view cell(const std::vector<std::string_view>& row, size_t c) {
   return c < row.size() ? row[c] : std::string_view();
 }
 
-std::string_view strip_bom(std::string_view s) {
-  if (s.size() >= 3 && s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
-  return s;
-}
-
 }  // namespace
 
 Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOptions& opt,
                                      std::vector<std::string>* warnings) {
   const std::string& file = src.name();
-  RIGCAST_RETURN_IF_ERROR(text::check_read_options(opt, file));
-  Expected<std::string> all = read_all(src);
+  Expected<std::string> all = text::read_text(src, opt);
   if (!all.ok()) return all.status();
-  text::LineReader lines(strip_bom(*all));
+  text::LineReader lines(text::strip_bom(*all));
   std::string_view line;
 
   // Line 1: key,value pairs.

@@ -184,6 +184,46 @@ Status check_read_options(const TakeReadOptions& opt, const std::string& file) {
   return Status::Ok();
 }
 
+Expected<std::string> read_text(const ByteSource& src, const TakeReadOptions& opt) {
+  RIGCAST_RETURN_IF_ERROR(check_read_options(opt, src.name()));
+  return read_all(src);
+}
+
+std::string_view strip_bom(std::string_view s) {
+  if (s.size() >= 3 && s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
+  return s;
+}
+
+Status write_rows(const MarkerTake& take, char sep, const char* format, std::string& out,
+                  std::FILE* f) {
+  const int m = take.marker_count();
+  const int n = take.frame_count();
+  auto flush = [&]() -> Status {
+    if (!out.empty() && std::fwrite(out.data(), 1, out.size(), f) != out.size())
+      return IoError(std::string(format) + ": write failed");
+    out.clear();
+    return Status::Ok();
+  };
+  for (int j = 0; j < n; ++j) {
+    out += std::to_string(take.first_frame + j);
+    out += sep;
+    if (take.rate_hz > 0) append_number(j / take.rate_hz, &out);
+    const double* col = take.positions.col(j).data();
+    for (int i = 0; i < m; ++i) {
+      const bool ok = take.valid(i, j) != 0;
+      for (int a = 0; a < 3; ++a) {
+        out += sep;
+        if (ok) append_number(col[3 * i + a], &out);
+      }
+    }
+    out += '\n';
+    if (out.size() > (1 << 20)) RIGCAST_RETURN_IF_ERROR(flush());
+  }
+  RIGCAST_RETURN_IF_ERROR(flush());
+  if (std::fflush(f) != 0 || std::ferror(f)) return IoError(std::string(format) + ": write failed");
+  return Status::Ok();
+}
+
 Expected<double> unit_factor(const TakeReadOptions& opt, std::string_view declared,
                              const std::string& file, int64_t line, std::string_view field,
                              std::string* units_used) {

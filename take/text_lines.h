@@ -5,10 +5,12 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "rigcast/core/byte_source.h"
 #include "rigcast/core/status.h"
 #include "rigcast/take/marker_take.h"
 #include "rigcast/take/take_read_options.h"
@@ -102,6 +104,19 @@ Status field_error(const std::string& file, int64_t line, std::string_view field
 
 // An error unless opt.scale is finite and > 0 and opt.rate_hz is finite and >= 0.
 Status check_read_options(const TakeReadOptions& opt, const std::string& file);
+
+// The whole of a text take file, after check_read_options: every text reader's opening.
+Expected<std::string> read_text(const ByteSource& src, const TakeReadOptions& opt);
+
+// `s` without a leading UTF-8 byte-order mark (spreadsheets write one before a CSV header).
+std::string_view strip_bom(std::string_view s);
+
+// Every text writer's tail: appends the take's frames to `out` (which holds the header), one row
+// "frame<sep>time<sep>x1<sep>y1<sep>z1<sep>x2..." each (time empty without a rate, missing
+// samples empty), writing `out` to `f` in blocks of about 1 MiB, then flushes `f`. Write errors
+// name `format` ("TRC: write failed").
+Status write_rows(const MarkerTake& take, char sep, const char* format, std::string& out,
+                  std::FILE* f);
 
 // Millimetres per file unit, times opt.scale. `declared` is what the file says (empty = it says
 // nothing: mm); opt.units, when set, overrides it. *units_used receives the units applied.

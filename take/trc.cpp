@@ -26,8 +26,7 @@ size_t used_fields(const std::vector<std::string_view>& fields) {
 Expected<MarkerTake> read_trc(const ByteSource& src, const TakeReadOptions& opt,
                               std::vector<std::string>* warnings) {
   const std::string& file = src.name();
-  RIGCAST_RETURN_IF_ERROR(text::check_read_options(opt, file));
-  Expected<std::string> all = read_all(src);
+  Expected<std::string> all = text::read_text(src, opt);
   if (!all.ok()) return all.status();
   const std::string_view content = *all;
   text::LineReader lines(content);
@@ -194,30 +193,7 @@ Status write_trc(const MarkerTake& take, std::FILE* f) {
   }
   out += "\n\n";
 
-  auto flush = [&]() -> Status {
-    if (!out.empty() && std::fwrite(out.data(), 1, out.size(), f) != out.size())
-      return IoError("TRC: write failed");
-    out.clear();
-    return Status::Ok();
-  };
-  for (int j = 0; j < n; ++j) {
-    out += std::to_string(take.first_frame + j);
-    out += '\t';
-    if (take.rate_hz > 0) text::append_number(j / take.rate_hz, &out);
-    const double* col = take.positions.col(j).data();
-    for (int i = 0; i < m; ++i) {
-      const bool ok = take.valid(i, j) != 0;
-      for (int a = 0; a < 3; ++a) {
-        out += '\t';
-        if (ok) text::append_number(col[3 * i + a], &out);
-      }
-    }
-    out += '\n';
-    if (out.size() > (1 << 20)) RIGCAST_RETURN_IF_ERROR(flush());
-  }
-  RIGCAST_RETURN_IF_ERROR(flush());
-  if (std::fflush(f) != 0 || std::ferror(f)) return IoError("TRC: write failed");
-  return Status::Ok();
+  return text::write_rows(take, '\t', "TRC", out, f);
 }
 
 }  // namespace rigcast

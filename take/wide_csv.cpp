@@ -21,20 +21,14 @@ double round_rate(double r) {
   return std::round(r * s) / s;
 }
 
-std::string_view strip_bom(std::string_view s) {
-  if (s.size() >= 3 && s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
-  return s;
-}
-
 }  // namespace
 
 Expected<MarkerTake> read_wide_csv(const ByteSource& src, const TakeReadOptions& opt,
                                    std::vector<std::string>* warnings) {
   const std::string& file = src.name();
-  RIGCAST_RETURN_IF_ERROR(text::check_read_options(opt, file));
-  Expected<std::string> all = read_all(src);
+  Expected<std::string> all = text::read_text(src, opt);
   if (!all.ok()) return all.status();
-  text::LineReader lines(strip_bom(*all));
+  text::LineReader lines(text::strip_bom(*all));
   std::string_view header;
   if (!lines.next(&header))
     return field_error(file, 1, "header", "frame,time,<marker>_x,<marker>_y,<marker>_z,...",
@@ -131,37 +125,12 @@ Status write_wide_csv(const MarkerTake& take, std::FILE* f) {
     if (name.find_first_of(",;\"\r\n") != std::string::npos)
       return InvalidInput("CSV: marker name " + quote_for_message(name) +
                           ": expected no ',', ';', '\"' or line breaks");
-  const int m = take.marker_count();
-  const int n = take.frame_count();
   std::string out;
   out.reserve(1 << 20);
   out += "frame,time";
   for (const std::string& name : take.names) out += "," + name + "_x," + name + "_y," + name + "_z";
   out += '\n';
-  auto flush = [&]() -> Status {
-    if (!out.empty() && std::fwrite(out.data(), 1, out.size(), f) != out.size())
-      return IoError("CSV: write failed");
-    out.clear();
-    return Status::Ok();
-  };
-  for (int j = 0; j < n; ++j) {
-    out += std::to_string(take.first_frame + j);
-    out += ',';
-    if (take.rate_hz > 0) text::append_number(j / take.rate_hz, &out);
-    const double* col = take.positions.col(j).data();
-    for (int i = 0; i < m; ++i) {
-      const bool ok = take.valid(i, j) != 0;
-      for (int a = 0; a < 3; ++a) {
-        out += ',';
-        if (ok) text::append_number(col[3 * i + a], &out);
-      }
-    }
-    out += '\n';
-    if (out.size() > (1 << 20)) RIGCAST_RETURN_IF_ERROR(flush());
-  }
-  RIGCAST_RETURN_IF_ERROR(flush());
-  if (std::fflush(f) != 0 || std::ferror(f)) return IoError("CSV: write failed");
-  return Status::Ok();
+  return text::write_rows(take, ',', "CSV", out, f);
 }
 
 }  // namespace rigcast
