@@ -117,7 +117,7 @@ rigcast_module(perception rigcast::pca rigcast::media nlohmann_json::nlohmann_js
 # app: what each subcommand does with files (convert, evaluate + reports, map init, retarget,
 # batch, perception render); the CLI parses flags into its options structs.
 rigcast_module(app rigcast::retarget rigcast::perception rigcast::pca rigcast::media
-               rigcast::rig rigcast::take nlohmann_json::nlohmann_json)
+               rigcast::rig rigcast::take nlohmann_json::nlohmann_json INTERNAL batch_run.h)
 target_link_libraries(rigcast_app PRIVATE TBB::tbb)
 # Batch outputs record the version that made them: a new rigcast redoes them (app/batch.cpp).
 target_compile_definitions(rigcast_app PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")

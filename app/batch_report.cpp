@@ -1,0 +1,118 @@
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "rigcast/app/batch_run.h"
+#include "rigcast/core/atomic_file.h"
+
+namespace rigcast::batch_detail {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+std::string format_duration(double s) {
+  if (!std::isfinite(s) || s < 0) s = 0;
+  const long t = std::lround(s);
+  char buf[32];
+  if (t >= 3600)
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, t / 60 % 60, t % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ld:%02ld", t / 60, t % 60);
+  return buf;
+}
+
+Expected<BatchSummary> write_batch_report(const BatchRun& run) {
+  const BatchOptions& o = *run.options;
+  const BatchManifest& m = *run.manifest;
+  const BatchPlan& plan = *run.plan;
+  const int jobs = run.jobs;
+  const std::vector<BatchItemReport>& items = run.items;
+  // The report: this shard's items in plan order.
+  BatchSummary sum;
+  for (int oi : run.owned)
+    for (int i : plan.outputs[oi].items) sum.items.push_back(items[i]);
+  for (const auto& r : sum.items) {
+    sum.done += r.status == "done";
+    sum.skipped += r.status == "skipped";
+    sum.failed += r.status == "failed";
+  }
+  sum.outputs_written = run.written;
+  sum.seconds = std::chrono::duration<double>(Clock::now() - run.start).count();
+  sum.report = run.report;
+
+  json rep = {
+      {"manifest", o.manifest}, {"shard", std::to_string(o.shard) + "/" + std::to_string(o.shards)},
+      {"jobs", jobs},           {"items_total", sum.items.size()},
+      {"done", sum.done},       {"skipped", sum.skipped},
+      {"failed", sum.failed},   {"outputs_written", sum.outputs_written},
+      {"seconds", sum.seconds}, {"items", json::array()}};
+  std::ostringstream html;
+  html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>rigcast batch report</title>"
+          "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
+          "td,th{border:1px solid #ccc;padding:2px 8px;text-align:left}td.n{text-align:right}"
+          "tr.failed{background:#fdd}tr.skipped{color:#777}</style></head><body>\n"
+       << "<h1>rigcast batch</h1>\n<p>" << html_escape(o.manifest) << ", shard " << o.shard << "/"
+       << o.shards << ", " << jobs << " threads: " << sum.done << " done, " << sum.skipped
+       << " skipped (up to date), " << sum.failed << " failed, " << sum.outputs_written
+       << " outputs written in " << format_duration(sum.seconds) << ".</p>\n"
+       << "<table><tr><th>line</th><th>character</th><th>status</th><th>frames</th>"
+          "<th>fit RMSE (mm)</th><th>max error (mm)</th><th>jitter</th><th>time (s)</th>"
+          "<th>output</th><th>error</th></tr>\n";
+  for (const auto& r : sum.items) {
+    rep["items"].push_back({{"line", r.line},
+                            {"character", r.character},
+                            {"output", r.output},
+                            {"status", r.status},
+                            {"error", r.error},
+                            {"frames", r.frames},
+                            {"fit_rmse_mm", r.fit_rmse_mm},
+                            {"max_error_mm", r.max_error_mm},
+                            {"jitter", r.jitter},
+                            {"seconds", r.seconds}});
+    char nums[256];
+    std::snprintf(nums, sizeof nums,
+                  "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
+                  "<td class=n>%.2e</td><td class=n>%.3f</td>",
+                  r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.seconds);
+    html << "<tr class=\"" << r.status << "\"><td>" << html_escape(r.line) << "</td><td>"
+         << html_escape(r.character) << "</td><td>" << r.status << "</td>" << nums << "<td>"
+         << html_escape(fs::path(r.output).lexically_relative(m.folder).string()) << "</td><td>"
+         << html_escape(r.error) << "</td></tr>\n";
+  }
+  html << "</table>\n</body></html>\n";
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(run.report, rep.dump(2) + "\n"));
+  const std::string html_path = (fs::path(run.report).replace_extension(".html")).string();
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(html_path, html.str()));
+
+  return sum;
+}
+
+}  // namespace rigcast::batch_detail
