@@ -99,7 +99,8 @@ rigcast_module(take rigcast::core INTERNAL c3d_parameters.h text_lines.h)
 target_link_libraries(rigcast_take PRIVATE TBB::tbb)
 # rig: characters, every character format (glTF/GLB incl. gltfpack output, Assimp formats, OBJ
 # folders), animated glTF out.
-rigcast_module(rig rigcast::core nlohmann_json::nlohmann_json INTERNAL character_source.h)
+rigcast_module(rig rigcast::core nlohmann_json::nlohmann_json
+               INTERNAL character_source.h gltf_accessors.h gltf_container.h gltf_meshopt.h)
 target_link_libraries(rigcast_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp OpenMeshCore
                       meshoptimizer::meshoptimizer)
 # media: images, PNG, video through ffmpeg, SVG charts, the software rasteriser.

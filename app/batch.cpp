@@ -27,6 +27,7 @@
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/pca/basis_json.h"
 #include "rigcast/pca/param_take.h"
+#include "rigcast/retarget/rig_solver.h"
 #include "rigcast/rig/animated_gltf.h"
 #include "rigcast/rig/character_io.h"
 #include "rigcast/take/take_io.h"
@@ -62,11 +63,12 @@ json character_settings(const BatchCharacter& c, const fs::path& base) {
             {"map", rel(c.map, base)}};
   json s = json::object();
   if (!c.solver_type.empty()) s["type"] = c.solver_type;
-  for (const auto& [k, v] : c.solver_numbers) s[k] = v;
-  if (c.has_targets) s["targets"] = c.targets;
-  if (c.has_bounds)
-    for (const auto& [k, v] : c.bounds) s["bounds"][k] = {v.first, v.second};
-  if (c.has_fixed) s["fixed"] = c.fixed;
+  for (const SettingSpec& spec : all_solver_settings()) {
+    if (!c.solver_keys.count(spec.name)) continue;
+    // Empty ranges add no key: the hash of the settings before they were declared per solver.
+    if (spec.type == SettingType::kRanges && c.solver.ranges(spec.name).empty()) continue;
+    s[spec.name] = setting_json(spec, c.solver, nullptr, false);
+  }
   j["solver"] = s;
   return j;
 }
@@ -83,11 +85,8 @@ json line_settings(const BatchLine& l, const fs::path& base) {
 
 void apply_overrides(const BatchCharacter& c, CorrespondenceMap& m) {
   if (!c.solver_type.empty()) m.solver_type = c.solver_type;
-  for (const auto& [k, v] : c.solver_numbers)
-    (k == "l2" ? m.l2 : k == "l1" ? m.l1 : m.smoothing) = v;
-  if (c.has_targets) m.solver_targets = c.targets;
-  if (c.has_bounds) m.bounds = c.bounds;
-  if (c.has_fixed) m.fixed = c.fixed;
+  for (const SettingSpec& spec : all_solver_settings())
+    if (c.solver_keys.count(spec.name)) m.solver.assign(spec, c.solver);
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "rigcast/retarget/rig_solver.h"
+
 namespace rigcast {
 namespace {
 
@@ -80,48 +82,19 @@ class Reader {
   std::filesystem::path base_;
 };
 
-Status parse_solver(const Reader& r, const json& s, const std::string& f, BatchCharacter& c) {
+Status parse_solver(const Reader& r, const json& s, const std::string& f, BatchCharacter& c,
+                    const std::string& file) {
   if (!s.is_object()) return r.error(f, "an object", s);
-  RIGCAST_RETURN_IF_ERROR(
-      r.known_keys(s, f, {"type", "l2", "l1", "smoothing", "targets", "bounds", "fixed"}));
+  const std::vector<SettingSpec> specs = all_solver_settings();
+  std::set<std::string> keys = {"type"};
+  for (const SettingSpec& spec : specs) keys.insert(spec.name);
+  RIGCAST_RETURN_IF_ERROR(r.known_keys(s, f, keys));
   if (s.contains("type")) RIGCAST_RETURN_IF_ERROR(r.string(s["type"], f + ".type", c.solver_type));
-  for (const char* key : {"l2", "l1", "smoothing"}) {
-    if (!s.contains(key)) continue;
-    double v = 0;
-    RIGCAST_RETURN_IF_ERROR(r.number(s[key], f + "." + key, v));
-    if (v < 0) return r.error(f + "." + key, "a number >= 0", s[key]);
-    c.solver_numbers[key] = v;
-  }
-  if (s.contains("targets")) {
-    const json& t = s["targets"];
-    if (!t.is_array()) return r.error(f + ".targets", "an array of target names", t);
-    c.has_targets = true;
-    for (size_t i = 0; i < t.size(); ++i) {
-      std::string name;
-      RIGCAST_RETURN_IF_ERROR(r.string(t[i], f + ".targets[" + std::to_string(i) + "]", name));
-      c.targets.push_back(name);
-    }
-  }
-  if (s.contains("bounds")) {
-    const json& b = s["bounds"];
-    if (!b.is_object()) return r.error(f + ".bounds", "an object of [lo, hi] pairs", b);
-    c.has_bounds = true;
-    for (auto it = b.begin(); it != b.end(); ++it) {
-      const std::string g = f + ".bounds." + it.key();
-      if (!it->is_array() || it->size() != 2) return r.error(g, "[lo, hi]", *it);
-      double lo = 0, hi = 0;
-      RIGCAST_RETURN_IF_ERROR(r.number((*it)[0], g + "[0]", lo));
-      RIGCAST_RETURN_IF_ERROR(r.number((*it)[1], g + "[1]", hi));
-      if (lo > hi) return r.error(g, "lo <= hi", *it);
-      c.bounds[it.key()] = {lo, hi};
-    }
-  }
-  if (s.contains("fixed")) {
-    const json& x = s["fixed"];
-    if (!x.is_object()) return r.error(f + ".fixed", "an object of numbers", x);
-    c.has_fixed = true;
-    for (auto it = x.begin(); it != x.end(); ++it)
-      RIGCAST_RETURN_IF_ERROR(r.number(*it, f + ".fixed." + it.key(), c.fixed[it.key()]));
+  for (const SettingSpec& spec : specs) {
+    if (!s.contains(spec.name)) continue;
+    RIGCAST_RETURN_IF_ERROR(
+        parse_setting(spec, s[spec.name], file, f + "." + spec.name, nullptr, c.solver));
+    c.solver_keys.insert(spec.name);
   }
   return Status::Ok();
 }
@@ -166,7 +139,7 @@ Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std:
       RIGCAST_RETURN_IF_ERROR(r.string(e["neutral"], f + ".neutral", c.neutral));
     RIGCAST_RETURN_IF_ERROR(r.path(e.value("map", json()), f + ".map", c.map));
     if (e.contains("solver"))
-      RIGCAST_RETURN_IF_ERROR(parse_solver(r, e["solver"], f + ".solver", c));
+      RIGCAST_RETURN_IF_ERROR(parse_solver(r, e["solver"], f + ".solver", c, file));
     m.characters.push_back(std::move(c));
   }
 

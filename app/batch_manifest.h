@@ -11,6 +11,7 @@
 //      "solver": {"type": "blendshape", "l2": 0, "l1": 0, "smoothing": 0,   // optional:
 //                 "targets": ["jawOpen"], "bounds": {"jawOpen": [0, 1]},    // overrides the
 //                 "fixed": {"eyeBlink_L": 0}}}                              // map's "solver"
+//                 (any setting a registered solver declares: `rigcast map schema`)
 //   ],
 //   "basis": "basis.json", "speaker": "cheeks",       // optional defaults for "params" lines
 //   "lines": [                                        // at least one; names unique
@@ -37,10 +38,12 @@
 #pragma once
 
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "rigcast/core/status.h"
+#include "rigcast/retarget/solver_settings.h"
 
 namespace rigcast {
 
@@ -48,13 +51,8 @@ struct BatchCharacter {
   std::string name, file, neutral, map;  // paths resolved
   // Overrides of the map's solver settings; only the keys present in the manifest apply.
   std::string solver_type;
-  std::map<std::string, double> solver_numbers;  // "l2", "l1", "smoothing"
-  bool has_targets = false;
-  std::vector<std::string> targets;
-  bool has_bounds = false;
-  std::map<std::string, std::pair<double, double>> bounds;
-  bool has_fixed = false;
-  std::map<std::string, double> fixed;
+  std::set<std::string> solver_keys;  // the settings the manifest gives (declared ones only)
+  SolverSettings solver;              // their values
 };
 
 struct BatchLine {

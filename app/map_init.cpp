@@ -114,7 +114,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   map.stabilize = o.stabilize;
   // A little ridge keeps the solve well posed when targets overlap at the markers (visemes and
   // ARKit shapes of one rig often do); it scales with the rig (see blendshape_solve.h).
-  map.l2 = 1e-3;
+  map.solver.set_number("l2", 1e-3);
   map.file = o.out;
   RIGCAST_RETURN_IF_ERROR(save_correspondence_map(map, o.out));
   if (log) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -19,14 +20,6 @@ namespace rigcast {
 namespace {
 
 namespace fs = std::filesystem;
-
-Status write_text(const std::string& path, const std::string& text) {
-  return write_file_atomic(path, [&](std::FILE* f) {
-    if (std::fwrite(text.data(), 1, text.size(), f) != text.size())
-      return IoError(path + ": write failed");
-    return Status::Ok();
-  });
-}
 
 std::string fmt(const char* f, double v) {
   char buf[64];
@@ -162,6 +155,47 @@ Status perception_plan_dir(const PerceptionPlanOptions& o, std::vector<std::stri
   return Status::Ok();
 }
 
+namespace {
+
+// One comparison's n frames, the original and the reconstruction with c.k dimensions side by
+// side (which side is the original: c.original_left), into `video`; progress(t + 1) after
+// frame t.
+Status render_comparison(const PerceptionRenderOptions& o, const Eigen::Vector3d& up,
+                         const Eigen::Vector3d& front, const MarkerTake& take,
+                         const PcaBasis& basis, const Eigen::VectorXd& mean,
+                         const PlanComparison& c, int n, VideoOutput& video,
+                         const std::function<void(int)>& progress) {
+  const Eigen::MatrixXd rec = reconstruction(take, basis, mean, c.k);
+  const int m = take.marker_count();
+  Eigen::Matrix3Xd all(3, static_cast<Eigen::Index>(m) * n);
+  for (int t = 0; t < n; ++t)
+    for (int i = 0; i < m; ++i)
+      all.col(static_cast<Eigen::Index>(t) * m + i) =
+          take.valid(i, t) ? Eigen::Vector3d(take.positions.block<3, 1>(3 * i, t))
+                           : Eigen::Vector3d::Constant(NAN);
+  CameraFit fit;
+  fit.width = o.width;
+  fit.height = o.height;
+  fit.up = up;
+  fit.front = front;
+  const Camera camera = fit_camera(all, fit);
+  Image img(2 * o.width, o.height);
+  for (int t = 0; t < n; ++t) {
+    std::fill(img.rgb.begin(), img.rgb.end(), 0);
+    std::vector<bool> visible(m);
+    for (int i = 0; i < m; ++i) visible[i] = take.valid(i, t) != 0;
+    const Eigen::VectorXd orig = take.positions.col(t);
+    const Eigen::VectorXd re = rec.col(t);
+    render_cubes(camera, orig, visible, o.cube_mm, img, c.original_left ? 0 : o.width);
+    render_cubes(camera, re, visible, o.cube_mm, img, c.original_left ? o.width : 0);
+    RIGCAST_RETURN_IF_ERROR(write_frame(video, img));
+    progress(t + 1);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status perception_render(const PerceptionRenderOptions& o, std::vector<std::string>* log) {
   if (o.out_dir.empty()) return InvalidInput("option 'out': expected a video directory");
   if (o.bases.empty()) return InvalidInput("option 'basis': expected at least one basis.json");
@@ -274,50 +308,31 @@ Status perception_render(const PerceptionRenderOptions& o, std::vector<std::stri
     const SpeakerSpec& spec = *speakers[cond.target];
     const std::string& file = spec.files[c.sentence - 1];
     const std::string stem = (fs::path(o.out_dir) / c.video).string();
-    const MarkerTake* take = &takes.at(std::make_pair(file, basis_of[c.condition]));
-    const Eigen::MatrixXd rec = reconstruction(
-        *take, basis, means.at(std::make_pair(cond.target, basis_of[c.condition])), c.k);
-    const int m = take->marker_count();
+    const MarkerTake& take = takes.at(std::make_pair(file, basis_of[c.condition]));
+    const Eigen::VectorXd& mean = means.at(std::make_pair(cond.target, basis_of[c.condition]));
     const int n =
-        o.max_frames > 0 ? std::min(o.max_frames, take->frame_count()) : take->frame_count();
-    Eigen::Matrix3Xd all(3, static_cast<Eigen::Index>(m) * n);
-    for (int t = 0; t < n; ++t)
-      for (int i = 0; i < m; ++i)
-        all.col(static_cast<Eigen::Index>(t) * m + i) =
-            take->valid(i, t) ? Eigen::Vector3d(take->positions.block<3, 1>(3 * i, t))
-                              : Eigen::Vector3d::Constant(NAN);
-    CameraFit fit;
-    fit.width = o.width;
-    fit.height = o.height;
-    fit.up = *up;
-    fit.front = *front;
-    const Camera camera = fit_camera(all, fit);
-    auto video = open_video(stem, 2 * o.width, o.height, take->rate_hz, mp4);
+        o.max_frames > 0 ? std::min(o.max_frames, take.frame_count()) : take.frame_count();
+    auto video = open_video(stem, 2 * o.width, o.height, take.rate_hz, mp4);
     if (!video.ok()) return video.status();
-    Image img(2 * o.width, o.height);
-    for (int t = 0; t < n; ++t) {
-      std::fill(img.rgb.begin(), img.rgb.end(), 0);
-      std::vector<bool> visible(m);
-      for (int i = 0; i < m; ++i) visible[i] = take->valid(i, t) != 0;
-      const Eigen::VectorXd orig = take->positions.col(t);
-      const Eigen::VectorXd re = rec.col(t);
-      render_cubes(camera, orig, visible, o.cube_mm, img, c.original_left ? 0 : o.width);
-      render_cubes(camera, re, visible, o.cube_mm, img, c.original_left ? o.width : 0);
-      if (Status s = write_frame(*video, img); !s.ok()) {
-        abort_video(*video);
-        return s;
-      }
-      if (o.progress) o.progress(static_cast<int>(done), static_cast<int>(ids.size()), t + 1, n);
+    if (Status s = render_comparison(o, *up, *front, take, basis, mean, c, n, *video,
+                                     [&](int frame) {
+                                       if (o.progress)
+                                         o.progress(static_cast<int>(done),
+                                                    static_cast<int>(ids.size()), frame, n);
+                                     });
+        !s.ok()) {
+      abort_video(*video);
+      return s;
     }
     RIGCAST_RETURN_IF_ERROR(close_video(*video));
     total_frames += n;
     index += std::to_string(c.id) + "," + c.video + "," +
              fs::path(video->final_path).filename().string() + "," + std::to_string(n) + "," +
-             shortest_number(take->rate_hz) + "," + std::to_string(2 * o.width) + "," +
+             shortest_number(take.rate_hz) + "," + std::to_string(2 * o.width) + "," +
              std::to_string(o.height) + "," + (c.original_left ? "left" : "right") + "," +
              std::to_string(c.k) + "\n";
   }
-  RIGCAST_RETURN_IF_ERROR(write_text((fs::path(o.out_dir) / "videos.csv").string(), index));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic((fs::path(o.out_dir) / "videos.csv").string(), index));
   if (log) {
     for (const auto& w : warnings) log->push_back("warning: " + w);
     const double secs =
@@ -340,7 +355,7 @@ Status perception_simulate(const PerceptionSimulateOptions& o, std::vector<std::
         (fs::path(o.plan_dir) / subject_file_name(s, plan->subjects)).string(), o.out));
   auto votes = simulated_votes(*plan, o.simulation);
   if (!votes.ok()) return votes.status();
-  RIGCAST_RETURN_IF_ERROR(write_text(o.out, votes_csv(*votes)));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(o.out, votes_csv(*votes)));
   if (log) {
     int diff = 0;
     for (const auto& v : *votes) diff += v.different;

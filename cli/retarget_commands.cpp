@@ -1,12 +1,49 @@
 // rigcast retarget / map init.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
 #include "rigcast/app/map_init.h"
 #include "rigcast/app/retarget_command.h"
 #include "rigcast/cli/command.h"
+#include "rigcast/retarget/rig_solver.h"
 
 namespace rigcast::cli {
+namespace {
+
+std::string solver_types() {
+  std::string t;
+  for (const RigSolverEntry& e : rig_solver_registry()) t += (t.empty() ? "" : ", ") + e.type;
+  return t;
+}
+
+// The registered solvers and their settings, as their declarations give them.
+std::string solver_settings_text() {
+  std::string out;
+  for (const RigSolverEntry& e : rig_solver_registry()) {
+    out += "  " + e.type + ": " + e.description + "\n";
+    for (const SettingSpec& s : e.settings) {
+      out += "    " + s.name + " (" + setting_type_name(s.type);
+      if (s.type == SettingType::kNumber) {
+        char buf[128];
+        std::snprintf(buf, sizeof buf, ", default %g", s.default_number);
+        out += buf;
+        if (std::isfinite(s.min)) std::snprintf(buf, sizeof buf, ", >= %g", s.min), out += buf;
+        if (std::isfinite(s.max)) std::snprintf(buf, sizeof buf, ", <= %g", s.max), out += buf;
+      }
+      out += "): " + s.help + "\n";
+    }
+  }
+  return out;
+}
+
+std::string solver_footer() {
+  return "\nSolvers and the settings of a map's \"solver\" object (rigcast map schema --json):\n" +
+         solver_settings_text();
+}
+
+}  // namespace
+
 void add_retarget_commands(CLI::App& app, Action* action) {
   auto rt = std::make_shared<RetargetOptions>();
   CLI::App* cmd = app.add_subcommand(
@@ -21,7 +58,9 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->add_option("--basis", rt->basis, "basis.json the parameters belong to");
   cmd->add_option("--speaker", rt->speaker, "Basis speaker whose mean reconstructs the parameters");
   cmd->add_flag("--static-only", rt->static_only, "Use the static part of static + delta files");
-  cmd->add_option("--solver", rt->solver, "Rig solver (default: the map's; blendshape)");
+  cmd->add_option("--solver", rt->solver,
+                  "Rig solver: " + solver_types() + " (default: the map's, else blendshape)");
+  cmd->footer(solver_footer());
   cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--out", rt->out, "Animated character to write (.glb or .gltf)")->required();
@@ -64,6 +103,22 @@ void add_retarget_commands(CLI::App& app, Action* action) {
       }
       std::vector<std::string> log;
       return print_log(map_init(mi->second, &log), log);
+    };
+  });
+
+  auto json_out = std::make_shared<bool>(false);
+  cmd = map->add_subcommand("schema",
+                            "The solvers a map may name and each one's settings: type, default, "
+                            "range, help");
+  cmd->add_flag("--json", *json_out, "Print it as JSON (what the Blender add-on reads)");
+  cmd->footer("\nExample: rigcast map schema --json > schema.json");
+  cmd->callback([json_out, action] {
+    *action = [json_out] {
+      if (*json_out)
+        std::printf("%s\n", rig_solver_schema().dump(2).c_str());
+      else
+        std::fputs(solver_settings_text().c_str(), stdout);
+      return 0;
     };
   });
 }

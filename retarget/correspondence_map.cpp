@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/core/byte_source.h"
+#include "rigcast/retarget/rig_solver.h"
 
 namespace rigcast {
 namespace {
@@ -163,89 +165,12 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
     if (!s.is_object()) return r.error("solver", "an object", s);
     if (s.contains("type"))
       RIGCAST_RETURN_IF_ERROR(r.string(s["type"], "solver.type", m.solver_type));
-    if (s.contains("targets")) {
-      if (!s["targets"].is_array())
-        return r.error("solver.targets", "an array of target names", s["targets"]);
-      for (size_t i = 0; i < s["targets"].size(); ++i) {
-        std::string t;
-        RIGCAST_RETURN_IF_ERROR(
-            r.string(s["targets"][i], "solver.targets[" + std::to_string(i) + "]", t));
-        m.solver_targets.push_back(t);
-      }
-    }
-    for (auto [key, dst] : {std::pair{"l2", &m.l2}, {"l1", &m.l1}, {"smoothing", &m.smoothing}})
-      if (s.contains(key)) {
-        RIGCAST_RETURN_IF_ERROR(r.number(s[key], std::string("solver.") + key, *dst));
-        if (*dst < 0) return r.error(std::string("solver.") + key, "a number >= 0", s[key]);
-      }
-    if (s.contains("bounds")) {
-      if (!s["bounds"].is_object()) return r.error("solver.bounds", "an object", s["bounds"]);
-      for (auto it = s["bounds"].begin(); it != s["bounds"].end(); ++it) {
-        const std::string f = "solver.bounds." + it.key();
-        if (!it.value().is_array() || it.value().size() != 2)
-          return r.error(f, "[lower, upper]", it.value());
-        double lo, hi;
-        RIGCAST_RETURN_IF_ERROR(r.number(it.value()[0], f + "[0]", lo));
-        RIGCAST_RETURN_IF_ERROR(r.number(it.value()[1], f + "[1]", hi));
-        if (lo > hi) return r.error(f, "lower <= upper", it.value());
-        m.bounds[it.key()] = {lo, hi};
-      }
-    }
-    if (s.contains("fixed")) {
-      if (!s["fixed"].is_object()) return r.error("solver.fixed", "an object", s["fixed"]);
-      for (auto it = s["fixed"].begin(); it != s["fixed"].end(); ++it) {
-        double v;
-        RIGCAST_RETURN_IF_ERROR(r.number(it.value(), "solver.fixed." + it.key(), v));
-        m.fixed[it.key()] = v;
-      }
-    }
-    if (s.contains("joints")) {
-      const auto& js = s["joints"];
-      if (!js.is_array()) return r.error("solver.joints", "an array of joint objects", js);
-      for (size_t i = 0; i < js.size(); ++i) {
-        const std::string f = "solver.joints[" + std::to_string(i) + "]";
-        const auto& e = js[i];
-        if (!e.is_object()) return r.error(f, "an object with \"name\"", e);
-        JointCorrespondence jc;
-        RIGCAST_RETURN_IF_ERROR(r.string(e.value("name", nlohmann::json()), f + ".name", jc.name));
-        for (const auto& other : m.joints)
-          if (other.name == jc.name)
-            return r.error(f + ".name", "a joint not named before", e["name"]);
-        if (e.contains("hinge")) {
-          const auto& h = e["hinge"];
-          if (!h.is_object()) return r.error(f + ".hinge", "an object with \"axis\"", h);
-          jc.hinge = true;
-          RIGCAST_RETURN_IF_ERROR(
-              r.vec3(h.value("axis", nlohmann::json()), f + ".hinge.axis", jc.axis));
-          if (!(jc.axis.norm() > 1e-12))
-            return r.error(f + ".hinge.axis", "a non-zero vector", h["axis"]);
-          jc.axis.normalize();
-          if (h.contains("min"))
-            RIGCAST_RETURN_IF_ERROR(r.number(h["min"], f + ".hinge.min", jc.min_deg));
-          if (h.contains("max"))
-            RIGCAST_RETURN_IF_ERROR(r.number(h["max"], f + ".hinge.max", jc.max_deg));
-          if (jc.min_deg > jc.max_deg || jc.min_deg < -180 || jc.max_deg > 180)
-            return r.error(f + ".hinge", "-180 <= min <= max <= 180 (degrees)", h);
-        }
-        if (e.contains("translate")) {
-          if (!e["translate"].is_boolean())
-            return r.error(f + ".translate", "true or false", e["translate"]);
-          jc.translate = e["translate"].get<bool>();
-        }
-        if (e.contains("markers")) {
-          if (!e["markers"].is_array())
-            return r.error(f + ".markers", "an array of marker names", e["markers"]);
-          for (size_t k = 0; k < e["markers"].size(); ++k) {
-            std::string name;
-            const std::string fk = f + ".markers[" + std::to_string(k) + "]";
-            RIGCAST_RETURN_IF_ERROR(r.string(e["markers"][k], fk, name));
-            if (!seen.count(name)) return r.error(fk, "a marker of \"markers\"", e["markers"][k]);
-            jc.markers.push_back(name);
-          }
-        }
-        m.joints.push_back(std::move(jc));
-      }
-    }
+    std::set<std::string> marker_names;
+    for (const auto& [name, index] : seen) marker_names.insert(name);
+    for (const SettingSpec& spec : all_solver_settings())
+      if (s.contains(spec.name))
+        RIGCAST_RETURN_IF_ERROR(parse_setting(spec, s[spec.name], file, "solver." + spec.name,
+                                              &marker_names, m.solver));
   }
   if (j.contains("target_names")) {
     if (!j["target_names"].is_object())
@@ -322,49 +247,21 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
   nlohmann::json s =
       j.contains("solver") && j["solver"].is_object() ? j["solver"] : nlohmann::json::object();
   s["type"] = m.solver_type;
-  if (!m.solver_targets.empty())
-    s["targets"] = m.solver_targets;
-  else
-    s.erase("targets");
-  s["l2"] = m.l2;
-  s["l1"] = m.l1;
-  s["smoothing"] = m.smoothing;
-  nlohmann::json bounds = nlohmann::json::object();
-  for (const auto& [k, v] : m.bounds) bounds[k] = {v.first, v.second};
-  if (!m.bounds.empty())
-    s["bounds"] = bounds;
-  else
-    s.erase("bounds");
-  if (!m.fixed.empty())
-    s["fixed"] = m.fixed;
-  else
-    s.erase("fixed");
-  if (!m.joints.empty()) {
-    nlohmann::json js = nlohmann::json::array();
-    const nlohmann::json old =
-        s.contains("joints") && s["joints"].is_array() ? s["joints"] : nlohmann::json::array();
-    for (const JointCorrespondence& jc : m.joints) {
-      nlohmann::json e = nlohmann::json::object();
-      for (const auto& o : old)  // keep fields rigcast does not know
-        if (o.is_object() && o.contains("name") && o["name"].is_string() && o["name"] == jc.name)
-          e = o;
-      e["name"] = jc.name;
-      if (jc.hinge)
-        e["hinge"] = {{"axis", {jc.axis.x(), jc.axis.y(), jc.axis.z()}},
-                      {"min", jc.min_deg},
-                      {"max", jc.max_deg}};
-      else
-        e.erase("hinge");
-      e["translate"] = jc.translate;
-      if (!jc.markers.empty())
-        e["markers"] = jc.markers;
-      else
-        e.erase("markers");
-      js.push_back(e);
-    }
-    s["joints"] = js;
-  } else {
-    s.erase("joints");
+  // A number is written when the map's solver type declares it, the file had it, or it is not
+  // the default; the other settings when they hold something.
+  std::set<std::string> declared;
+  for (const RigSolverEntry& e : rig_solver_registry())
+    if (e.type == m.solver_type)
+      for (const SettingSpec& spec : e.settings) declared.insert(spec.name);
+  for (const SettingSpec& spec : all_solver_settings()) {
+    nlohmann::json v = setting_json(spec, m.solver, s.value(spec.name, nlohmann::json()));
+    if (spec.type == SettingType::kNumber && !declared.count(spec.name) && !s.contains(spec.name) &&
+        m.solver.number(spec.name) == spec.default_number)
+      v = nullptr;
+    if (v.is_null())
+      s.erase(spec.name);
+    else
+      s[spec.name] = std::move(v);
   }
   j["solver"] = s;
   if (!m.target_names.empty())

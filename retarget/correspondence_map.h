@@ -20,7 +20,9 @@
 //   "target_names": {"jawOpen": "AK_25_JawOpen"}      // optional remapping: map name -> mesh name
 // }
 //
-// The "bone" and "hybrid" solvers also read the driven joints from "solver":
+// Which keys "solver" may hold, their types, defaults and ranges, is what the registered solvers
+// declare (rig_solver.h; `rigcast map schema --json` prints it). The "bone" and "hybrid" solvers
+// read the driven joints from "solver":
 //   "joints": [{"name": "Bip01 MJaw",                // a node of the character (a skin joint)
 //               "hinge": {"axis": [0, 0, 1], "min": -5, "max": 25},  // optional: 1 dof, degrees,
 //                                                    // axis in the joint's rest frame
@@ -38,6 +40,7 @@
 #include <vector>
 
 #include "rigcast/core/status.h"
+#include "rigcast/retarget/solver_settings.h"
 
 namespace rigcast {
 
@@ -46,15 +49,6 @@ struct MarkerCorrespondence {
   int vertex = -1;    // >= 0: a vertex of the mesh
   int triangle = -1;  // >= 0: a triangle of the mesh, with barycentric weights
   Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
-};
-
-struct JointCorrespondence {
-  std::string name;  // node name
-  bool hinge = false;
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  // unit, the joint's rest frame
-  double min_deg = -180, max_deg = 180;             // hinge limits
-  bool translate = false;
-  std::vector<std::string> markers;  // empty = derived from the skin
 };
 
 struct CorrespondenceMap {
@@ -68,11 +62,10 @@ struct CorrespondenceMap {
   std::string rbf_kernel = "linear";
   double rbf_shape = 0, rbf_lambda = 0;
   std::string solver_type = "blendshape";
-  std::vector<std::string> solver_targets;  // empty = every target of the mesh
-  double l2 = 0, l1 = 0, smoothing = 0;
-  std::map<std::string, std::pair<double, double>> bounds;
-  std::map<std::string, double> fixed;
-  std::vector<JointCorrespondence> joints;          // bone / hybrid solvers
+  // Every setting the registered solvers declare (rig_solver.h): the file's values, the
+  // declared defaults for the rest ("targets", "l2", "l1", "smoothing", "bounds", "fixed",
+  // "joints", ...).
+  SolverSettings solver = default_solver_settings();
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
   nlohmann::json document;  // the file as read: unknown fields survive a save
   std::string file;         // where it was read from (for relative paths and messages)

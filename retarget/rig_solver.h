@@ -2,11 +2,14 @@
 // its correspondence map (precomputing whatever it can), then turns clips of warped marker
 // positions into animation channels. Solvers are listed in an explicit registry.
 //
-// Adding a solver: write retarget/<type>_rig_solver.cpp with a factory
+// Adding a solver: write retarget/solvers/<type>_rig_solver.cpp with a factory and the
+// settings it reads,
 //   Expected<std::unique_ptr<RigSolver>> make_<type>_rig_solver(const RigBinding&);
-// declare it in rig_solver.cpp and add one line {"<type>", "...", &make_<type>_rig_solver} to
-// the registry there. Maps choose a solver with "solver": {"type": "<type>"}, the CLI with
-// --solver.
+//   std::vector<SettingSpec> <type>_solver_settings();
+// declare both in rig_solver.cpp and add one line {"<type>", "...", &make_<type>_rig_solver,
+// <type>_solver_settings()} to the registry there (or call add_rig_solver, as
+// tests/retarget/rig_solver_test.cpp does). Maps choose a solver with "solver": {"type":
+// "<type>"}, the CLI with --solver; the solver reads its settings from binding.map->solver.
 #pragma once
 
 #include <Eigen/Core>
@@ -16,6 +19,7 @@
 
 #include "rigcast/core/status.h"
 #include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/retarget/solver_settings.h"
 #include "rigcast/rig/animation_clip.h"
 #include "rigcast/rig/character.h"
 
@@ -51,13 +55,28 @@ class RigSolver {
 using RigSolverFactory = Expected<std::unique_ptr<RigSolver>> (*)(const RigBinding&);
 
 struct RigSolverEntry {
-  const char* type;
-  const char* description;
-  RigSolverFactory make;
+  std::string type;
+  std::string description;
+  RigSolverFactory make = nullptr;
+  // What a map's "solver" object may hold for this type, declared once, here: the map parser
+  // and writer, batch overrides, --help and `rigcast map schema` all read it.
+  std::vector<SettingSpec> settings;
 };
 
-// Every solver rigcast has, in a fixed order.
+// Every solver rigcast has, in a fixed order, then those added with add_rig_solver.
 const std::vector<RigSolverEntry>& rig_solver_registry();
+
+// Adds a solver type (a test's, a plugin's); call it before any map is read. Refused when the
+// type is registered already, or when a setting has the name of another type's setting but not
+// its type, default or range (a map's "solver" keys mean one thing whatever the type).
+Status add_rig_solver(RigSolverEntry entry);
+
+// Every registered type's settings, each name once, in registry order.
+std::vector<SettingSpec> all_solver_settings();
+
+// {"format": "rigcast-map-schema", "version": 1, "solvers": [{"type", "description",
+// "settings": [setting_spec_json...]}]}: what `rigcast map schema --json` prints.
+nlohmann::json rig_solver_schema();
 
 // The solver of `type` bound to `binding`; an error lists the types there are.
 Expected<std::unique_ptr<RigSolver>> make_rig_solver(const std::string& type,

@@ -74,6 +74,79 @@ std::optional<uint64_t> two_word(const C3dParameters& p, const std::string& name
   return *lo + (hi ? *hi * 65536 : 0);
 }
 
+// POINT:LABELS, LABELS2, LABELS3, ... concatenated, the first `points` used; unnamed points are
+// named PointN and duplicates made unique (both with a warning).
+Expected<std::vector<std::string>> point_labels(const C3dParameters& params, int points,
+                                                const std::string& file,
+                                                std::vector<std::string>* warnings) {
+  std::vector<std::string> labels = params.strings("POINT", "LABELS");
+  if (const C3dParameter* l = params.find("POINT", "LABELS");
+      l && l->type == -1 && !l->dims.empty() && l->dims[0] == 0)
+    return InvalidInput(file + ": offset " + std::to_string(l->offset) +
+                        ": POINT:LABELS: expected labels of length >= 1, found length 0");
+  for (int k = 2; static_cast<int>(labels.size()) < points; ++k) {
+    auto more = params.strings("POINT", "LABELS" + std::to_string(k));
+    if (more.empty()) break;
+    labels.insert(labels.end(), more.begin(), more.end());
+  }
+  labels.resize(std::min<size_t>(labels.size(), static_cast<size_t>(points)));
+  int unnamed = 0;
+  for (int m = 0; m < points; ++m) {
+    if (m >= static_cast<int>(labels.size())) labels.emplace_back();
+    if (labels[m].empty()) {
+      labels[m] = "Point" + std::to_string(m + 1);
+      ++unnamed;
+    }
+  }
+  if (unnamed)
+    warn(warnings, file + ": POINT:LABELS: " + std::to_string(unnamed) +
+                       " points have no label; named PointN");
+  if (int renamed = make_names_unique(labels))
+    warn(warnings, file + ": POINT:LABELS: " + std::to_string(renamed) +
+                       " duplicate labels made unique with a _N suffix");
+  return labels;
+}
+
+// Millimetres per POINT:UNITS (mm when absent or not recognised, with a warning); `units` gets
+// the file's own spelling.
+double point_unit_mm(const C3dParameters& params, const std::string& file,
+                     std::vector<std::string>* warnings, std::string& units) {
+  double unit_mm = 1.0;
+  units = "mm";
+  if (auto u = params.strings("POINT", "UNITS"); !u.empty() && !u[0].empty()) {
+    units = u[0];
+    if (auto f = mm_per_unit(units); f.ok()) {
+      unit_mm = *f;
+    } else {
+      warn(warnings, file + ": POINT:UNITS '" + units + "' not recognised; assuming mm");
+    }
+  }
+  return unit_mm;
+}
+
+// The first block of point data: POINT:DATA_START where it is usable (after the parameters,
+// inside the file), else the header's; some writers leave the parameter 0.
+uint64_t data_start_block(const C3dParameters& params, uint64_t header_data_start,
+                          uint64_t param_block, uint64_t size, const std::string& file,
+                          std::vector<std::string>* warnings) {
+  uint64_t data_block = header_data_start;
+  if (auto d = params.count("POINT", "DATA_START")) {
+    const uint64_t p = *d;
+    if (p > param_block && (p - 1) * kBlock <= size) {
+      if (p != header_data_start)
+        warn(warnings, file + ": POINT:DATA_START (" + std::to_string(p) +
+                           ") differs from the header (" + std::to_string(header_data_start) +
+                           "); using the parameter");
+      data_block = p;
+    } else if (p != header_data_start) {
+      warn(warnings, file + ": POINT:DATA_START (" + std::to_string(p) +
+                         ") is not a usable block; using the header's " +
+                         std::to_string(header_data_start));
+    }
+  }
+  return data_block;
+}
+
 }  // namespace
 
 Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* warnings) {
@@ -139,22 +212,8 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
     return InvalidInput(file + ": POINT:RATE: expected a finite rate >= 0 Hz, found " +
                         std::to_string(rate));
 
-  // The parameter is the authority where it is usable; some writers leave it 0.
-  uint64_t data_block = header_data_start;
-  if (auto d = params.count("POINT", "DATA_START")) {
-    const uint64_t p = *d;
-    if (p > param_block && (p - 1) * kBlock <= size) {
-      if (p != header_data_start)
-        warn(warnings, file + ": POINT:DATA_START (" + std::to_string(p) +
-                           ") differs from the header (" + std::to_string(header_data_start) +
-                           "); using the parameter");
-      data_block = p;
-    } else if (p != header_data_start) {
-      warn(warnings, file + ": POINT:DATA_START (" + std::to_string(p) +
-                         ") is not a usable block; using the header's " +
-                         std::to_string(header_data_start));
-    }
-  }
+  const uint64_t data_block =
+      data_start_block(params, header_data_start, param_block, size, file, warnings);
   if (data_block <= param_block)
     return InvalidInput(file +
                         ": offset 16: data start block: expected a block after the "
@@ -202,47 +261,14 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
     return InvalidInput(file + ": frames: expected at most 2^31-1, found " +
                         std::to_string(frames));
 
-  // Labels: LABELS, LABELS2, LABELS3, ... concatenated, the first `points` used.
-  std::vector<std::string> labels = params.strings("POINT", "LABELS");
-  if (const C3dParameter* l = params.find("POINT", "LABELS");
-      l && l->type == -1 && !l->dims.empty() && l->dims[0] == 0)
-    return InvalidInput(file + ": offset " + std::to_string(l->offset) +
-                        ": POINT:LABELS: expected labels of length >= 1, found length 0");
-  for (int k = 2; static_cast<int>(labels.size()) < points; ++k) {
-    auto more = params.strings("POINT", "LABELS" + std::to_string(k));
-    if (more.empty()) break;
-    labels.insert(labels.end(), more.begin(), more.end());
-  }
-  labels.resize(std::min<size_t>(labels.size(), static_cast<size_t>(points)));
-  int unnamed = 0;
-  for (int m = 0; m < points; ++m) {
-    if (m >= static_cast<int>(labels.size())) labels.emplace_back();
-    if (labels[m].empty()) {
-      labels[m] = "Point" + std::to_string(m + 1);
-      ++unnamed;
-    }
-  }
-  if (unnamed)
-    warn(warnings, file + ": POINT:LABELS: " + std::to_string(unnamed) +
-                       " points have no label; named PointN");
-  if (int renamed = make_names_unique(labels))
-    warn(warnings, file + ": POINT:LABELS: " + std::to_string(renamed) +
-                       " duplicate labels made unique with a _N suffix");
+  auto labels = point_labels(params, points, file, warnings);
+  if (!labels.ok()) return labels.status();
 
-  // Units.
-  double unit_mm = 1.0;
   std::string units = "mm";
-  if (auto u = params.strings("POINT", "UNITS"); !u.empty() && !u[0].empty()) {
-    units = u[0];
-    if (auto f = mm_per_unit(units); f.ok()) {
-      unit_mm = *f;
-    } else {
-      warn(warnings, file + ": POINT:UNITS '" + units + "' not recognised; assuming mm");
-    }
-  }
+  const double unit_mm = point_unit_mm(params, file, warnings, units);
 
   MarkerTake take;
-  take.names = std::move(labels);
+  take.names = std::move(*labels);
   take.rate_hz = rate;
   take.first_frame = static_cast<int64_t>(first);
   take.positions.resize(3 * static_cast<Eigen::Index>(points), static_cast<Eigen::Index>(frames));

@@ -1,5 +1,6 @@
 #include "rigcast/take/motive_csv.h"
 
+#include <array>
 #include <map>
 #include <string_view>
 
@@ -20,34 +21,21 @@ std::string_view cell(const std::vector<std::string_view>& row, size_t c) {
   return c < row.size() ? row[c] : std::string_view();
 }
 
-}  // namespace
+// The header rows after line 1, up to the axis row "Frame,Time (Seconds),X,Y,Z,...": Type,
+// Name and the property row (ID and Parent rows are skipped). The views point into the file
+// text, which outlives them.
+struct MotiveHeader {
+  std::array<std::vector<std::string_view>, 4> rows;  // type, name, property, axis
+  int64_t type_line = 0, name_line = 0, axis_line = 0;
+};
 
-Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOptions& opt,
-                                     std::vector<std::string>* warnings) {
-  const std::string& file = src.name();
-  Expected<std::string> all = text::read_text(src, opt);
-  if (!all.ok()) return all.status();
-  text::LineReader lines(text::strip_bom(*all));
+Expected<MotiveHeader> read_motive_header(text::LineReader& lines, const std::string& file) {
+  MotiveHeader h;
+  auto& [type_row, name_row, prop_row, axis_row] = h.rows;
+  int64_t &type_line = h.type_line, &name_line = h.name_line, prop_line = 0,
+          &axis_line = h.axis_line;
   std::string_view line;
-
-  // Line 1: key,value pairs.
-  if (!lines.next(&line))
-    return field_error(file, 1, "Format Version", "'Format Version,...'", "the end of the file");
   std::vector<std::string_view> f;
-  text::split_fields_quoted(line, ',', &f);
-  if (!text::iequals(f[0], "Format Version"))
-    return field_error(file, 1, "Format Version", "'Format Version'", quote_for_message(f[0]));
-  std::map<std::string, std::string> info;
-  for (size_t i = 0; i + 1 < f.size(); i += 2)
-    info.emplace(std::string(f[i]), std::string(f[i + 1]));
-  auto info_value = [&](const char* key) -> const std::string* {
-    const auto it = info.find(key);
-    return it == info.end() ? nullptr : &it->second;
-  };
-
-  // Header rows up to the axis row "Frame,Time (Seconds),X,Y,Z,...".
-  std::vector<std::string_view> type_row, name_row, prop_row, axis_row;
-  int64_t type_line = 0, name_line = 0, prop_line = 0, axis_line = 0;
   for (int k = 0; k < kMaxHeaderRows && axis_line == 0; ++k) {
     if (!lines.next(&line))
       return field_error(file, lines.line_number() + 1, "header",
@@ -86,6 +74,39 @@ Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOption
         file, axis_line, "header",
         "Type, Name and property (Position ...) rows before the axis row",
         type_line == 0 ? "no Type row" : (name_line == 0 ? "no Name row" : "no property row"));
+  return h;
+}
+
+}  // namespace
+
+Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOptions& opt,
+                                     std::vector<std::string>* warnings) {
+  const std::string& file = src.name();
+  Expected<std::string> all = text::read_text(src, opt);
+  if (!all.ok()) return all.status();
+  text::LineReader lines(text::strip_bom(*all));
+  std::string_view line;
+
+  // Line 1: key,value pairs.
+  if (!lines.next(&line))
+    return field_error(file, 1, "Format Version", "'Format Version,...'", "the end of the file");
+  std::vector<std::string_view> f;
+  text::split_fields_quoted(line, ',', &f);
+  if (!text::iequals(f[0], "Format Version"))
+    return field_error(file, 1, "Format Version", "'Format Version'", quote_for_message(f[0]));
+  std::map<std::string, std::string> info;
+  for (size_t i = 0; i + 1 < f.size(); i += 2)
+    info.emplace(std::string(f[i]), std::string(f[i + 1]));
+  auto info_value = [&](const char* key) -> const std::string* {
+    const auto it = info.find(key);
+    return it == info.end() ? nullptr : &it->second;
+  };
+
+  auto header = read_motive_header(lines, file);
+  if (!header.ok()) return header.status();
+  const auto& [type_row, name_row, prop_row, axis_row] = header->rows;
+  const int64_t type_line = header->type_line, name_line = header->name_line;
+  const int64_t axis_line = header->axis_line;
   // The string_views in the header rows point into the file text, which outlives them.
 
   text::RowLayout layout;

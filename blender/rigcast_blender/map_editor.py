@@ -14,7 +14,53 @@ from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, FloatVec
 from . import runner
 
 KERNELS = [(k, k, "") for k in ("linear", "cubic", "gaussian", "multiquadric")]
-SOLVERS = [(k, k, "") for k in ("blendshape", "bone", "hybrid")]
+
+# The solvers and their settings as rigcast declares them (`rigcast map schema --json`, written
+# into the add-on's folder as schema.json when the zip is built). Run from a source checkout
+# without it, the add-on falls back to this copy of the settings it had before schema.json.
+_FALLBACK_SCHEMA = {
+    "format": "rigcast-map-schema", "version": 1,
+    "solvers": [{"type": t, "description": "",
+                 "settings": [{"name": n, "type": "number", "default": 0.0, "min": 0.0,
+                               "max": None, "help": ""} for n in ("l2", "l1", "smoothing")]}
+                for t in ("blendshape", "bone", "hybrid")]}
+
+
+def load_schema(path=None):
+    """The schema at `path` (default: schema.json next to this file); the built-in copy when
+    there is no such file."""
+    path = path or os.path.join(os.path.dirname(os.path.abspath(__file__)), "schema.json")
+    try:
+        with open(path, encoding="utf-8") as f:
+            schema = json.load(f)
+    except FileNotFoundError:
+        return _FALLBACK_SCHEMA
+    except ValueError as e:
+        raise ValueError("%s: not valid JSON: %s" % (path, e))
+    if (not isinstance(schema, dict) or schema.get("format") != "rigcast-map-schema" or
+            schema.get("version") != 1 or not schema.get("solvers")):
+        raise ValueError("%s: not a rigcast-map-schema version 1 with solvers" % path)
+    return schema
+
+
+def _number_settings(schema):
+    """(every number setting across the solvers, each name once as first declared; the names of
+    each solver type's number settings)."""
+    numbers, by_type = {}, {}
+    for solver in schema["solvers"]:
+        names = []
+        for st in solver.get("settings", []):
+            if st.get("type") == "number":
+                numbers.setdefault(st["name"], st)
+                names.append(st["name"])
+        by_type[solver["type"]] = names
+    return list(numbers.values()), by_type
+
+
+SCHEMA = load_schema()
+SOLVERS = [(t["type"], t["type"], t.get("description", "")) for t in SCHEMA["solvers"]]
+DEFAULT_SOLVER = "blendshape" if "blendshape" in {k[0] for k in SOLVERS} else SOLVERS[0][0]
+NUMBER_SETTINGS, SOLVER_NUMBERS = _number_settings(SCHEMA)
 
 
 def _f32(x):
@@ -68,13 +114,12 @@ class RigcastSettings(bpy.types.PropertyGroup):
                                description="0-based frame of the neutral take")
     stabilize: StringProperty(name="Stabilize", description="Comma-separated stable markers")
     rbf_kernel: EnumProperty(name="RBF kernel", items=KERNELS, default="linear")
-    solver_type: EnumProperty(name="Solver", items=SOLVERS, default="blendshape")
+    solver_type: EnumProperty(name="Solver", items=SOLVERS, default=DEFAULT_SOLVER)
     # The enums as loaded: a file value the enums do not list is kept unless the user picks one.
     loaded_kernel: StringProperty(options={"HIDDEN"})
     loaded_solver_type: StringProperty(options={"HIDDEN"})
-    l2: FloatProperty(name="L2", default=0.0, min=0.0, precision=6)
-    l1: FloatProperty(name="L1", default=0.0, min=0.0, precision=6)
-    smoothing: FloatProperty(name="Smoothing", default=0.0, min=0.0, precision=6)
+    # The solvers' number settings (l2, l1, smoothing...): one FloatProperty each, added from
+    # the schema below.
     markers: CollectionProperty(type=RigcastMarker)
     active_marker: IntProperty(default=0)
     # Retarget inputs (retarget.py).
@@ -90,6 +135,26 @@ class RigcastSettings(bpy.types.PropertyGroup):
                                   default="MAP")
     output: StringProperty(name="Output", subtype="FILE_PATH",
                            description="Where rigcast writes the result (empty: a temp file)")
+
+
+def _add_number_properties(cls):
+    """One FloatProperty per number setting of the schema, named as the setting (its help as
+    the tooltip, its default and range), in `cls`'s annotations before it is registered."""
+    ann = cls.__dict__.get("__annotations__", {})
+    for st in NUMBER_SETTINGS:
+        name = st["name"]
+        if (not name.isidentifier() or name.startswith("_") or name in ann or
+                hasattr(cls, name)):
+            raise ValueError("schema.json: solver setting %r clashes with the editor's own "
+                             "properties" % name)
+        bounds = {k: float(st[k]) for k in ("min", "max") if st.get(k) is not None}
+        ann[name] = FloatProperty(name=name.replace("_", " ").capitalize(),
+                                  description=st.get("help", ""),
+                                  default=float(st.get("default", 0.0)), precision=6, **bounds)
+    cls.__annotations__ = ann
+
+
+_add_number_properties(RigcastSettings)
 
 
 def settings(context):
@@ -163,11 +228,15 @@ def _parse_map(path, doc):
     kernel = rbf.get("kernel")
     v["rbf_kernel"] = kernel if kernel in {k[0] for k in KERNELS} else "linear"
     stype = solver.get("type")
-    v["solver_type"] = stype if stype in {k[0] for k in SOLVERS} else "blendshape"
-    for key in ("l2", "l1", "smoothing"):
-        v[key] = num(solver, key, '"solver.%s"' % key, 0)
-        if v[key] < 0:
-            fail('"solver.%s"' % key, "must be >= 0")
+    v["solver_type"] = stype if stype in {k[0] for k in SOLVERS} else DEFAULT_SOLVER
+    for st in NUMBER_SETTINGS:
+        key = st["name"]
+        field = '"solver.%s"' % key
+        v[key] = num(solver, key, field, st.get("default", 0.0))
+        if st.get("min") is not None and v[key] < st["min"]:
+            fail(field, "must be >= %g" % st["min"])
+        if st.get("max") is not None and v[key] > st["max"]:
+            fail(field, "must be <= %g" % st["max"])
     markers = doc.get("markers", [])
     if not isinstance(markers, list):
         fail('"markers"', "expected a list")
@@ -207,8 +276,8 @@ def load_map(s, path, context=None):
     s.map_path = path
     s.mesh_object = mesh_object  # cleared when no mesh of the scene matches
     s.mesh_name = v["mesh_name"]  # after mesh_object: its update sets mesh_name
-    for key in ("mesh_unit_mm", "neutral_take", "neutral_frame", "stabilize", "rbf_kernel",
-                "solver_type", "l2", "l1", "smoothing"):
+    for key in ["mesh_unit_mm", "neutral_take", "neutral_frame", "stabilize", "rbf_kernel",
+                "solver_type"] + [st["name"] for st in NUMBER_SETTINGS]:
         setattr(s, key, v[key])
     s.loaded_kernel, s.loaded_solver_type = s.rbf_kernel, s.solver_type
     s.markers.clear()
@@ -231,9 +300,10 @@ def new_map(s, neutral_take, frame=0, drop=""):
     s.neutral_take = os.path.abspath(neutral_take)
     s.neutral_frame = frame
     s.stabilize = ""
-    s.rbf_kernel, s.solver_type = "linear", "blendshape"
+    s.rbf_kernel, s.solver_type = "linear", DEFAULT_SOLVER
     s.loaded_kernel = s.loaded_solver_type = ""
-    s.l2 = s.l1 = s.smoothing = 0.0
+    for st in NUMBER_SETTINGS:
+        setattr(s, st["name"], float(st.get("default", 0.0)))
     s.markers.clear()
     for n in names:
         m = s.markers.add()
@@ -287,11 +357,15 @@ def map_document(s, map_dir):
         doc["rbf"] = rbf
     solver = dict(doc.get("solver", {}))
     if not ("type" in solver and s.solver_type == s.loaded_solver_type):
-        _put(solver, "type", s.solver_type, "blendshape")
-    for key in ("l2", "l1", "smoothing"):
+        _put(solver, "type", s.solver_type, DEFAULT_SOLVER)
+    for st in NUMBER_SETTINGS:
+        key, default = st["name"], st.get("default", 0.0)
         value = getattr(s, key)
-        _put(solver, key, _number(solver.get(key), value) if key in solver else
-             float("%.7g" % value), 0.0)
+        if key in solver:
+            number = _number(solver[key], value)
+        else:  # the default as declared when the property holds it (it is float32)
+            number = default if _f32(default) == value else float("%.7g" % value)
+        _put(solver, key, number, default)
     if solver:
         doc["solver"] = solver
     return doc
@@ -656,9 +730,8 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
         box.prop(s, "stabilize")
         box.prop(s, "rbf_kernel")
         box.prop(s, "solver_type")
-        box.prop(s, "l2")
-        box.prop(s, "l1")
-        box.prop(s, "smoothing")
+        for name in SOLVER_NUMBERS.get(s.solver_type, ()):  # the chosen solver's settings
+            box.prop(s, name)
 
 
 classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new,

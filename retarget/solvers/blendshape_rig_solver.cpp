@@ -65,24 +65,25 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
     return it->second;
   };
   BlendshapeSolverSettings s;
-  s.l2 = map.l2, s.l1 = map.l1, s.smoothing = map.smoothing;
-  for (const auto& t : map.solver_targets) {
+  const SolverSettings& set = map.solver;
+  s.l2 = set.number("l2"), s.l1 = set.number("l1"), s.smoothing = set.number("smoothing");
+  for (const auto& t : set.names("targets")) {
     auto i = find(t, "solver.targets");
     if (!i.ok()) return i.status();
     s.targets.push_back(*i);
   }
-  if (!map.bounds.empty()) {
+  if (!set.ranges("bounds").empty()) {
     s.lower_bounds = Eigen::VectorXd::Constant(k, s.lower);
     s.upper_bounds = Eigen::VectorXd::Constant(k, s.upper);
-    for (const auto& [name, lh] : map.bounds) {
+    for (const auto& [name, lh] : set.ranges("bounds")) {
       auto i = find(name, "solver.bounds." + name);
       if (!i.ok()) return i.status();
       s.lower_bounds[*i] = lh.first, s.upper_bounds[*i] = lh.second;
     }
   }
-  if (!map.fixed.empty()) {
+  if (!set.values("fixed").empty()) {
     s.fixed = Eigen::VectorXd::Constant(k, std::numeric_limits<double>::quiet_NaN());
-    for (const auto& [name, v] : map.fixed) {
+    for (const auto& [name, v] : set.values("fixed")) {
       auto i = find(name, "solver.fixed." + name);
       if (!i.ok()) return i.status();
       s.fixed[*i] = v;
@@ -135,6 +136,24 @@ void weight_channels(const RigBinding& b, Eigen::MatrixXd&& w, AnimationClip& cl
       clip.weights.push_back(
           {nodes[k], k + 1 == nodes.size() ? std::move(values[mi]) : values[mi]});
   }
+}
+
+std::vector<SettingSpec> blendshape_solver_settings() {
+  using T = SettingType;
+  const double inf = std::numeric_limits<double>::infinity();
+  return {
+      {"targets", T::kNames,
+       "the targets to solve, by map name; empty: every target that moves a correspondence point"},
+      {"l2", T::kNumber, "ridge weight on |w|^2 (times trace(D'D)/K, so it carries across rigs)", 0,
+       0, inf},
+      {"l1", T::kNumber, "sparsity weight on the sum of the weights (times trace(D'D)/K)", 0, 0,
+       inf},
+      {"smoothing", T::kNumber,
+       "s: weight on |w_t - w_{t-1}|^2; > 0 solves the whole clip as one problem (no lag)", 0, 0,
+       inf},
+      {"bounds", T::kRanges, "[lower, upper] per target, by map name (default [0, 1])"},
+      {"fixed", T::kValues, "targets held at a value, by map name"},
+  };
 }
 
 Expected<std::unique_ptr<RigSolver>> make_blendshape_rig_solver(const RigBinding& binding) {

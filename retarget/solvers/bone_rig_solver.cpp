@@ -84,7 +84,8 @@ Expected<BoneSolver> bone_binding(const RigBinding& b, bool used_all) {
   const Character& c = *b.character;
   const CorrespondenceMap& map = *b.map;
   const CharacterMesh& mesh = c.meshes[b.mesh];
-  if (map.joints.empty())
+  const std::vector<JointCorrespondence>& joints = map.solver.joints("joints");
+  if (joints.empty())
     return InvalidInput(map.file +
                         ": solver.joints: expected the driven joints (e.g. [{\"name\": "
                         "\"jaw\", \"hinge\": {\"axis\": [1, 0, 0], \"min\": 0, \"max\": 30}}]) "
@@ -101,11 +102,11 @@ Expected<BoneSolver> bone_binding(const RigBinding& b, bool used_all) {
   const CharacterSkin& skin = c.skins[skin_index];
   const auto infl = point_skin(mesh, map);
   BoneSolverSettings st;
-  st.l2 = map.l2;
-  st.smoothing = map.smoothing;
+  st.l2 = map.solver.number("l2");
+  st.smoothing = map.solver.number("smoothing");
   std::vector<uint8_t> used(map.markers.size(), used_all ? 1 : 0);
-  for (size_t j = 0; j < map.joints.size(); ++j) {
-    const JointCorrespondence& jc = map.joints[j];
+  for (size_t j = 0; j < joints.size(); ++j) {
+    const JointCorrespondence& jc = joints[j];
     const std::string f = map.file + ": solver.joints[" + std::to_string(j) + "]";
     BoneJoint bj;
     bj.node = c.find_node(jc.name);
@@ -166,6 +167,21 @@ void bone_channels(const BoneSolver& s, const Eigen::MatrixXd& dofs, AnimationCl
       clip.translations.push_back(std::move(tc));
     }
   }
+}
+
+std::vector<SettingSpec> bone_solver_settings() {
+  using T = SettingType;
+  const double inf = std::numeric_limits<double>::infinity();
+  return {
+      {"joints", T::kJoints,
+       "the driven joints: name, optional hinge {axis, min, max} (degrees, rest frame), "
+       "translate, markers (default: those skinned to the joint or below it)"},
+      {"l2", T::kNumber, "ridge weight on the joint parameters' change from the rest pose", 0, 0,
+       inf},
+      {"smoothing", T::kNumber,
+       "s: weight on the joint parameters' change between frames; > 0 solves the whole clip", 0, 0,
+       inf},
+  };
 }
 
 Expected<std::unique_ptr<RigSolver>> make_bone_rig_solver(const RigBinding& binding) {

@@ -163,6 +163,17 @@ class HybridRigSolver final : public RigSolver {
 
 }  // namespace
 
+std::vector<SettingSpec> blendshape_solver_settings();
+std::vector<SettingSpec> bone_solver_settings();
+
+// The blendshape solver's settings and the bone solver's joints: the hybrid reads both.
+std::vector<SettingSpec> hybrid_solver_settings() {
+  std::vector<SettingSpec> s = blendshape_solver_settings();
+  for (const SettingSpec& b : bone_solver_settings())
+    if (b.name == "joints") s.push_back(b);
+  return s;
+}
+
 Expected<std::unique_ptr<RigSolver>> make_hybrid_rig_solver(const RigBinding& binding) {
   return HybridRigSolver::make(binding);
 }

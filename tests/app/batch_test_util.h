@@ -49,7 +49,7 @@ inline std::vector<std::string> write_batch_inputs(const std::string& dir, int l
   std::vector<int> verts;
   for (int v = 0; v < 144; v += 7) verts.push_back(v);
   CorrespondenceMap map = identity_map(c->meshes[0].neutral, verts, 10.0);
-  map.smoothing = 0.1;
+  map.solver.set_number("smoothing", 0.1);
   (void)save_correspondence_map(map, dir + "/map.json");
   std::vector<std::string> takes;
   for (int i = 0; i < lines; ++i) {

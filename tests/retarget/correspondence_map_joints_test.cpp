@@ -25,23 +25,24 @@ TEST(CorrespondenceMapJoints, ParsesAndRoundTrips) {
                   {"name": "brow", "translate": true}])"),
       "m.json");
   ASSERT_TRUE(m.ok()) << m.status().message();
-  ASSERT_EQ(m->joints.size(), 2u);
-  const JointCorrespondence& jaw = m->joints[0];
+  const auto& joints = m->solver.joints("joints");
+  ASSERT_EQ(joints.size(), 2u);
+  const JointCorrespondence& jaw = joints[0];
   EXPECT_EQ(jaw.name, "Bip01 MJaw");
   EXPECT_TRUE(jaw.hinge);
   EXPECT_EQ(jaw.axis, Eigen::Vector3d(0, 0, 1));  // normalised
   EXPECT_EQ(jaw.min_deg, -5);
   EXPECT_EQ(jaw.max_deg, 25);
   EXPECT_EQ(jaw.markers, std::vector<std::string>{"Chin"});
-  EXPECT_FALSE(m->joints[1].hinge);
-  EXPECT_TRUE(m->joints[1].translate);
+  EXPECT_FALSE(joints[1].hinge);
+  EXPECT_TRUE(joints[1].translate);
   const nlohmann::json j = correspondence_map_json(*m);
   EXPECT_EQ(j["solver"]["joints"][0]["note"], "kept");
   auto again = parse_correspondence_map(j.dump(), "m.json");
   ASSERT_TRUE(again.ok()) << again.status().message();
-  EXPECT_EQ(again->joints[0].axis, jaw.axis);
-  EXPECT_EQ(again->joints[0].markers, jaw.markers);
-  EXPECT_TRUE(again->joints[1].translate);
+  EXPECT_EQ(again->solver.joints("joints")[0].axis, jaw.axis);
+  EXPECT_EQ(again->solver.joints("joints")[0].markers, jaw.markers);
+  EXPECT_TRUE(again->solver.joints("joints")[1].translate);
 }
 
 TEST(CorrespondenceMapJoints, ErrorsNameTheField) {

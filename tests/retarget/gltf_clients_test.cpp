@@ -101,7 +101,7 @@ std::string retarget_with_landmarks(const test::TempDir& dir, const std::string&
   EXPECT_TRUE(s.ok()) << s.message();
   auto map = load_correspondence_map(mi.out);
   EXPECT_TRUE(map.ok());
-  map->smoothing = smoothing;
+  map->solver.set_number("smoothing", smoothing);
   if (edit) edit(*map);
   EXPECT_TRUE(save_correspondence_map(*map, mi.out).ok());
   RetargetOptions o;
@@ -170,7 +170,7 @@ TEST(GltfClients, SyntheticFaceWithTwoClips) {
   CorrespondenceMap map =
       test::identity_map(face.neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
 
-  map.smoothing = 0.2;
+  map.solver.set_number("smoothing", 0.2);
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   for (const char* clip : {"line_a", "line_b"}) {
     std::vector<std::string> names;
@@ -365,7 +365,7 @@ TEST_P(BoneClientsReal, JawOfRocketboxCharacters) {
                                 m.solver_type = solver;
                                 JointCorrespondence jaw;
                                 jaw.name = "Bip01 MJaw";
-                                m.joints = {jaw};
+                                m.solver.set_joints("joints", {jaw});
                               });
   ASSERT_TRUE(std::filesystem::exists(out));
   const auto report = nlohmann::json::parse(slurp(out + ".report.json"));

@@ -28,7 +28,7 @@ void bind(Bound& b, const std::string& type) {
   jaw.hinge = true;
   jaw.axis = Eigen::Vector3d(1, 0.1, 0).normalized();
   jaw.min_deg = -10, jaw.max_deg = 40;
-  b.map.joints = {jaw};
+  b.map.solver.set_joints("joints", {jaw});
   b.binding.character = &b.rig.c;
   b.binding.map = &b.map;
   b.binding.mesh = 0;
@@ -130,7 +130,7 @@ TEST(RigSolverRegistry, ListsTheThreeSolvers) {
   auto bad = make_rig_solver("muscle", b.binding);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("blendshape, bone, hybrid"), std::string::npos);
-  b.map.joints.clear();
+  b.map.solver.set_joints("joints", {});
   auto none = make_rig_solver("bone", b.binding);
   ASSERT_FALSE(none.ok());
   EXPECT_NE(none.status().message().find("map.json: solver.joints"), std::string::npos);

@@ -110,7 +110,7 @@ TEST_F(Retarget, OutputIsDeterministicAndGltfHasItsBin) {
   ASSERT_TRUE(c.ok());
   CorrespondenceMap map = test::identity_map(
       c->meshes[0].neutral, {0, 5, 11, 30, 52, 65, 77, 91, 104, 117, 132, 143}, 10.0);
-  map.smoothing = 0.5;
+  map.solver.set_number("smoothing", 0.5);
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   const MarkerTake take = rig_motion(c->meshes[0], map, known_weights(4, 120, 1), {0, 1, 2, 3});
   ASSERT_TRUE(write_take(take, dir.file("clip.trc")).ok());
@@ -179,7 +179,7 @@ TEST(CorrespondenceMap, RoundTripKeepsUnknownFields) {
   EXPECT_EQ(m->mesh_unit_mm, 10);
   EXPECT_EQ(m->markers[1].barycentric, Eigen::Vector3d(0.25, 0.25, 0.5));
   EXPECT_EQ(m->neutral_take_path(), "/x/n.c3d");
-  EXPECT_EQ(m->l2, 0.5);
+  EXPECT_EQ(m->solver.number("l2"), 0.5);
   m->markers[0].vertex = 7;
   const nlohmann::json j = correspondence_map_json(*m);
   EXPECT_EQ(j["comment"], "made by hand");
@@ -308,7 +308,7 @@ TEST(RetargetConformance, RocketboxRigMotionSolvesBack) {
     }
   }
   CorrespondenceMap map = test::identity_map(mesh.neutral, verts, 1000.0);
-  map.solver_targets = solved;
+  map.solver.set_names("targets", solved);
   ASSERT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
   const Eigen::MatrixXd w = known_weights(static_cast<int>(idx.size()), 200, 11);
   ASSERT_TRUE(write_take(rig_motion(mesh, map, w, idx), dir.file("clip.c3d")).ok());
