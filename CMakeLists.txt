@@ -123,9 +123,8 @@ target_link_libraries(rigcast_app PRIVATE TBB::tbb)
 # Batch outputs record the version that made them: a new rigcast redoes them (app/batch.cpp).
 target_compile_definitions(rigcast_app PRIVATE RIGCAST_VERSION="${PROJECT_VERSION}")
 # GCC's -O2 vectorises only loops whose trip count is a known multiple of the vector width; the
-# small dense kernels' short loops of run-time length need the dynamic cost model (the sweep ran
-# 1.4x faster on the Rocketbox batch). It reorders no floating-point arithmetic (that would take
-# -ffast-math).
+# small dense kernels' short loops of run-time length need the dynamic cost model. It reorders
+# no floating-point arithmetic (that would take -ffast-math).
 set(solve retarget/solve)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(${solve}/spd_sweep.cpp ${solve}/spd_sweep_avx2.cpp

@@ -91,8 +91,8 @@ Status parse_batch_shard(const std::string& text, int& shard, int& shards);
 
 // Process-wide, for programs that run big batches (the CLI calls it): glibc then keeps freed
 // memory in the heap instead of unmapping and re-faulting it for every item. Per-item buffers are
-// a few hundred KB, just over glibc's mmap threshold; on this project's VMs page faults are slow
-// and serialise threads, and 1,000 x 4 items ran 2.6x slower and hardly faster on 2 threads.
+// a few hundred KB, just over glibc's mmap threshold; on virtual machines page faults are slow
+// and serialise threads, so without this a batch barely gains from a second thread.
 void batch_tune_allocator();
 
 // The whole command. Item failures are in `summary` and make the status an error; manifest

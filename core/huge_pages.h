@@ -1,7 +1,7 @@
 // Large buffers (a take's positions: tens to hundreds of MB) are filled once, front to back.
 // With 4 KiB pages every first touch is a page fault, and on virtual machines such faults are
-// slow enough to dominate reading (measured here: 52 MB took 0.1-0.26 s to first-touch with
-// 4 KiB pages, 0.007 s with transparent huge pages). Asking for huge pages fixes that.
+// slow enough to dominate reading (README, Benchmarks: bench_read_c3d). Asking for transparent
+// huge pages fixes that.
 #pragma once
 
 #include <Eigen/Core>

@@ -169,6 +169,56 @@ Status convert_skins(const tinygltf::Model& m, const GltfReader& r, Character* c
   return Status::Ok();
 }
 
+// A primitive's triangles (lists, strips and fans; degenerate ones at strip and fan joins
+// dropped), its vertices numbered from `offset`, appended to `tris`.
+Status primitive_triangles(const tinygltf::Primitive& prim, const GltfReader& r, int64_t pv,
+                           Eigen::Index offset, const std::string& pwhere, Eigen::MatrixXd& buf,
+                           std::vector<int>& tris) {
+  std::vector<int64_t> idx;
+  if (prim.indices >= 0) {
+    RIGCAST_RETURN_IF_ERROR(
+        r.read(prim.indices, TINYGLTF_TYPE_SCALAR,
+               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
+               -1, pwhere + ".indices", &buf));
+    idx.resize(buf.cols());
+    for (Eigen::Index i = 0; i < buf.cols(); ++i) {
+      idx[i] = static_cast<int64_t>(buf(0, i));
+      if (idx[i] >= pv)
+        return InvalidInput(r.name() + ": " + pwhere + ".indices[" + std::to_string(i) +
+                            "]: expected < " + std::to_string(pv) + " vertices, found " +
+                            std::to_string(idx[i]));
+    }
+  } else {
+    idx.resize(pv);
+    for (int64_t i = 0; i < pv; ++i) idx[i] = i;
+  }
+  const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+  auto add = [&](int64_t a, int64_t b, int64_t c) {
+    if (a == b || b == c || a == c) return;  // degenerate (strip/fan joins)
+    tris.push_back(static_cast<int>(offset + a));
+    tris.push_back(static_cast<int>(offset + b));
+    tris.push_back(static_cast<int>(offset + c));
+  };
+  const size_t ni = idx.size();
+  if (mode == TINYGLTF_MODE_TRIANGLES) {
+    if (ni % 3 != 0)
+      return InvalidInput(r.name() + ": " + pwhere + ": expected a multiple of 3 indices, found " +
+                          std::to_string(ni));
+    for (size_t i = 0; i + 2 < ni; i += 3) {
+      tris.push_back(static_cast<int>(offset + idx[i]));
+      tris.push_back(static_cast<int>(offset + idx[i + 1]));
+      tris.push_back(static_cast<int>(offset + idx[i + 2]));
+    }
+  } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+    for (size_t i = 0; i + 2 < ni; ++i)
+      i % 2 == 0 ? add(idx[i], idx[i + 1], idx[i + 2]) : add(idx[i + 1], idx[i], idx[i + 2]);
+  } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+    for (size_t i = 1; i + 1 < ni; ++i) add(idx[0], idx[i], idx[i + 1]);
+  }
+  return Status::Ok();
+}
+
 Status convert_mesh(const tinygltf::Model& m, const GltfReader& r, int mi, CharacterMesh* out) {
   const tinygltf::Mesh& mesh = m.meshes[mi];
   const std::string mwhere = "meshes[" + std::to_string(mi) + "]";
@@ -275,49 +325,7 @@ Status convert_mesh(const tinygltf::Model& m, const GltfReader& r, int mi, Chara
         }
       }
     }
-    // Triangles.
-    std::vector<int64_t> idx;
-    if (prim.indices >= 0) {
-      RIGCAST_RETURN_IF_ERROR(
-          r.read(prim.indices, TINYGLTF_TYPE_SCALAR,
-                 {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                  TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT},
-                 -1, pwhere + ".indices", &buf));
-      idx.resize(buf.cols());
-      for (Eigen::Index i = 0; i < buf.cols(); ++i) {
-        idx[i] = static_cast<int64_t>(buf(0, i));
-        if (idx[i] >= pv)
-          return InvalidInput(r.name() + ": " + pwhere + ".indices[" + std::to_string(i) +
-                              "]: expected < " + std::to_string(pv) + " vertices, found " +
-                              std::to_string(idx[i]));
-      }
-    } else {
-      idx.resize(pv);
-      for (int64_t i = 0; i < pv; ++i) idx[i] = i;
-    }
-    const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-    auto add = [&](int64_t a, int64_t b, int64_t c) {
-      if (a == b || b == c || a == c) return;  // degenerate (strip/fan joins)
-      tris.push_back(static_cast<int>(offset + a));
-      tris.push_back(static_cast<int>(offset + b));
-      tris.push_back(static_cast<int>(offset + c));
-    };
-    const size_t ni = idx.size();
-    if (mode == TINYGLTF_MODE_TRIANGLES) {
-      if (ni % 3 != 0)
-        return InvalidInput(r.name() + ": " + pwhere +
-                            ": expected a multiple of 3 indices, found " + std::to_string(ni));
-      for (size_t i = 0; i + 2 < ni; i += 3) {
-        tris.push_back(static_cast<int>(offset + idx[i]));
-        tris.push_back(static_cast<int>(offset + idx[i + 1]));
-        tris.push_back(static_cast<int>(offset + idx[i + 2]));
-      }
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
-      for (size_t i = 0; i + 2 < ni; ++i)
-        i % 2 == 0 ? add(idx[i], idx[i + 1], idx[i + 2]) : add(idx[i + 1], idx[i], idx[i + 2]);
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
-      for (size_t i = 1; i + 1 < ni; ++i) add(idx[0], idx[i], idx[i + 1]);
-    }
+    RIGCAST_RETURN_IF_ERROR(primitive_triangles(prim, r, pv, offset, pwhere, buf, tris));
     offset += pv;
   }
   out->triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3,

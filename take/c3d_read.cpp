@@ -147,6 +147,22 @@ uint64_t data_start_block(const C3dParameters& params, uint64_t header_data_star
   return data_block;
 }
 
+// What the file says about itself, in take.metadata: processor, storage, scale, units, and the
+// manufacturer's company and software where given.
+void set_c3d_metadata(const C3dParameters& params, int ptype, bool is_float, double scale,
+                      const std::string& units, MarkerTake& take) {
+  static const char* kProcNames[] = {"", "intel", "dec", "mips"};
+  take.metadata["source_format"] = "c3d";
+  take.metadata["processor"] = kProcNames[ptype];
+  take.metadata["storage"] = is_float ? "float" : "int";
+  take.metadata["point_scale"] = std::to_string(scale);
+  take.metadata["original_units"] = units;
+  if (auto c = params.strings("MANUFACTURER", "COMPANY"); !c.empty())
+    take.metadata["manufacturer"] = c[0];
+  if (auto c = params.strings("MANUFACTURER", "SOFTWARE"); !c.empty())
+    take.metadata["software"] = c[0];
+}
+
 }  // namespace
 
 Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* warnings) {
@@ -290,16 +306,7 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
   }
   if (unit_mm != 1.0) take.positions *= unit_mm;
 
-  static const char* kProcNames[] = {"", "intel", "dec", "mips"};
-  take.metadata["source_format"] = "c3d";
-  take.metadata["processor"] = kProcNames[ptype];
-  take.metadata["storage"] = is_float ? "float" : "int";
-  take.metadata["point_scale"] = std::to_string(scale);
-  take.metadata["original_units"] = units;
-  if (auto c = params.strings("MANUFACTURER", "COMPANY"); !c.empty())
-    take.metadata["manufacturer"] = c[0];
-  if (auto c = params.strings("MANUFACTURER", "SOFTWARE"); !c.empty())
-    take.metadata["software"] = c[0];
+  set_c3d_metadata(params, ptype, is_float, scale, units, take);
   return take;
 }
 

@@ -29,8 +29,8 @@ namespace rigcast::blendshape_detail {
 // inverses of the pivot blocks, see face_solve) solves it in O(sum_t |F_t|^3), independent of the
 // conditioning of D'D + l2, which is what defeats iterative methods on real rigs (many nearly
 // collinear targets, small l2, many active bounds: there the eigenbasis preconditioner of
-// ClipSolver stopped matching and a 175-target clip hit the outer iteration cap and then ~2400
-// Gauss-Seidel sweeps, 125-160 s). Costs: |F_t|^3 / 2 multiply-adds per frame and per outer
+// ClipSolver stops matching, the outer loop hits its cap and Gauss-Seidel needs thousands of
+// sweeps). Costs: |F_t|^3 / 2 multiply-adds per frame and per outer
 // iteration (frames before the first changed state are not redone), sum_t |F_t|^2 doubles of
 // storage; the outer iteration starts from one Gauss-Seidel sweep over the per-frame solutions
 // and converges monotonically in practice (~6-10 on such rigs); a cycling safeguard moves only

@@ -178,8 +178,8 @@ Status solve_range(const BlendshapeSolver& bs, const Eigen::MatrixXd& targets, E
   } else {
     RIGCAST_RETURN_IF_ERROR(solve_frames(bs, fr, w, state, iterations));
     if (coupled) {
-      // One smoothing sweep brings the per-frame active sets closer to the clip's: on the
-      // Rocketbox batch BandedClip then needs fewer face solves (1.15x faster in all).
+      // One smoothing sweep brings the per-frame active sets closer to the clip's, so BandedClip
+      // needs fewer face solves.
       BlendshapeSolveReport r;
       gauss_seidel(bs, fr, w, state, 1, r);
     }

@@ -232,6 +232,30 @@ void clamp(const std::vector<Limit>& limits, double* x) {
   for (const Limit& l : limits) x[l.dof] = std::clamp(x[l.dof], l.lo, l.hi);
 }
 
+// The slots: every node an influence depends on, with all its ancestors, parents first, into
+// bs.nodes; returns each node's slot (-1: none).
+Expected<std::vector<int>> bone_slots(const Character& c, const CharacterSkin& sk,
+                                      const std::vector<std::vector<SkinInfluence>>& skin,
+                                      BoneSolver& bs) {
+  std::vector<int> slot_of(c.nodes.size(), -1);
+  std::vector<int> depth(c.nodes.size(), 0);
+  std::vector<uint8_t> need(c.nodes.size(), 0);
+  for (const auto& infl : skin)
+    for (const SkinInfluence& s : infl) {
+      if (s.joint < 0 || s.joint >= static_cast<int>(sk.joints.size()))
+        return InvalidInput("bone solver: skin joint index out of range");
+      for (int a = sk.joints[s.joint]; a >= 0; a = c.nodes[a].parent) need[a] = 1;
+    }
+  for (size_t i = 0; i < c.nodes.size(); ++i)
+    for (int a = c.nodes[i].parent; a >= 0; a = c.nodes[a].parent) ++depth[i];
+  for (size_t i = 0; i < c.nodes.size(); ++i)
+    if (need[i]) bs.nodes.push_back(static_cast<int>(i));
+  std::stable_sort(bs.nodes.begin(), bs.nodes.end(),
+                   [&](int a, int b) { return depth[a] < depth[b]; });
+  for (size_t i = 0; i < bs.nodes.size(); ++i) slot_of[bs.nodes[i]] = static_cast<int>(i);
+  return slot_of;
+}
+
 std::string str(long v) { return std::to_string(v); }
 
 }  // namespace
@@ -268,23 +292,9 @@ Expected<BoneSolver> bone_precomputation(const Character& c, int mesh_index,
   bs.points = n;
   bs.rest = rest;
   bs.used = used;
-  // Slots: every node an influence depends on, with all its ancestors, parents first.
-  std::vector<int> slot_of(c.nodes.size(), -1);
-  std::vector<int> depth(c.nodes.size(), 0);
-  std::vector<uint8_t> need(c.nodes.size(), 0);
-  for (const auto& infl : skin)
-    for (const SkinInfluence& s : infl) {
-      if (s.joint < 0 || s.joint >= static_cast<int>(sk.joints.size()))
-        return InvalidInput("bone solver: skin joint index out of range");
-      for (int a = sk.joints[s.joint]; a >= 0; a = c.nodes[a].parent) need[a] = 1;
-    }
-  for (size_t i = 0; i < c.nodes.size(); ++i)
-    for (int a = c.nodes[i].parent; a >= 0; a = c.nodes[a].parent) ++depth[i];
-  for (size_t i = 0; i < c.nodes.size(); ++i)
-    if (need[i]) bs.nodes.push_back(static_cast<int>(i));
-  std::stable_sort(bs.nodes.begin(), bs.nodes.end(),
-                   [&](int a, int b) { return depth[a] < depth[b]; });
-  for (size_t i = 0; i < bs.nodes.size(); ++i) slot_of[bs.nodes[i]] = static_cast<int>(i);
+  auto slots = bone_slots(c, sk, skin, bs);
+  if (!slots.ok()) return slots.status();
+  const std::vector<int>& slot_of = *slots;
   const size_t ns = bs.nodes.size();
   bs.parent_slot.resize(ns);
   bs.t0.resize(ns);
@@ -437,29 +447,19 @@ Eigen::Vector3d bone_local_translation(const BoneSolver& bs, int j, const double
   return t;
 }
 
-Status bone_solve(const BoneSolver& bs, const Eigen::MatrixXd& targets, const Eigen::MatrixXd* off,
-                  Eigen::MatrixXd& x, bool warm, BoneSolveReport* report) {
-  const int n = bs.points, p = bs.dofs;
-  if (targets.rows() != 3 * n)
-    return InvalidInput("targets: expected 3N = " + str(3 * n) + " rows, found " +
-                        str(targets.rows()));
+namespace {
+
+// Per frame Gauss-Newton with backtracking, warm-started from the previous frame (or, with
+// `warm`, from x itself). x: P x T in/out.
+Status bone_frames(const BoneSolver& bs, const Eigen::MatrixXd& targets, const Eigen::MatrixXd* off,
+                   const std::vector<Limit>& limits, bool warm, Scratch& sc, Eigen::MatrixXd& x,
+                   BoneSolveReport& rep) {
+  const int p = bs.dofs;
   const Eigen::Index frames = targets.cols();
-  if (off && (off->rows() != 3 * n || off->cols() != frames))
-    return InvalidInput("rest offsets: expected 3N x T");
-  if (!warm || x.rows() != p || x.cols() != frames) x.setZero(p, frames);
-  for (Eigen::Index i = 0; i < targets.size(); ++i)
-    if (std::isinf(targets.data()[i]))
-      return InvalidInput("targets: frame " + str(i / (3 * n)) +
-                          ": an infinite coordinate "
-                          "(expected finite mm, or NaN for missing)");
-  BoneSolveReport rep;
-  const std::vector<Limit> limits = limits_of(bs);
-  Scratch sc(bs);
+  const double tol = bs.settings.tolerance;
   std::vector<uint8_t> fixed(p);
   Eigen::VectorXd step(p), trial(p);
   Eigen::LLT<Eigen::MatrixXd> llt(p);
-  const double tol = bs.settings.tolerance;
-  // Per frame Gauss-Newton with backtracking, warm-started from the previous frame.
   for (Eigen::Index t = 0; t < frames; ++t) {
     if (t > 0 && !warm) x.col(t) = x.col(t - 1);
     double* xt = x.col(t).data();
@@ -513,117 +513,157 @@ Status bone_solve(const BoneSolver& bs, const Eigen::MatrixXd& targets, const Ei
     rep.iterations = std::max(rep.iterations, it);
     rep.mean_iterations += it;
   }
+  return Status::Ok();
+}
 
-  // s > 0: Gauss-Newton over the clip, block tridiagonal in time (block Thomas).
-  if (bs.s > 0 && frames > 1) {
-    std::vector<Eigen::MatrixXd> hinv(frames);  // (H_t - E Hinv_{t-1} E)^-1, P x P
-    Eigen::MatrixXd dhat(p, frames), g(p, frames), delta(p, frames);
-    std::vector<uint8_t> fixed_all(p * frames);
-    auto clip_cost = [&](const Eigen::MatrixXd& xx) {
-      double cst = 0;
-      for (Eigen::Index t = 0; t < frames; ++t) {
-        cst += evaluate(bs, xx.col(t).data(), targets.col(t).data(),
-                        off ? off->col(t).data() : nullptr, sc, false, nullptr);
-        if (t > 0) cst += bs.s * (xx.col(t) - xx.col(t - 1)).squaredNorm();
-      }
-      return cst;
-    };
-    double cost = clip_cost(x);
-    int it = 0;
-    bool done = false;
-    for (; it < bs.settings.max_iterations && !done; ++it) {
-      // Forward sweep: build each frame's block and eliminate the previous one.
-      for (Eigen::Index t = 0; t < frames; ++t) {
-        evaluate(bs, x.col(t).data(), targets.col(t).data(), off ? off->col(t).data() : nullptr, sc,
-                 true, nullptr);
-        const double ct = (t == 0 || t == frames - 1) ? 1.0 : 2.0;
-        sc.H.diagonal().array() += bs.s * ct;
-        Eigen::VectorXd gt = sc.g - bs.s * ct * x.col(t);
-        if (t > 0) gt += bs.s * x.col(t - 1);
-        if (t + 1 < frames) gt += bs.s * x.col(t + 1);
-        uint8_t* fx = &fixed_all[p * t];
-        std::fill(fx, fx + p, 0);
-        std::vector<uint8_t> fv(p, 0);
-        fix_active(limits, x.col(t).data(), sc.H, gt, fv);
-        std::copy(fv.begin(), fv.end(), fx);
-        if (t > 0) {
-          // E = -s diag(free in both frames).
-          const uint8_t* fp = &fixed_all[p * (t - 1)];
-          Eigen::VectorXd e(p);
-          for (int d = 0; d < p; ++d) e[d] = (fx[d] || fp[d]) ? 0.0 : -bs.s;
-          sc.H -= e.asDiagonal() * hinv[t - 1] * e.asDiagonal();
-          gt -= e.asDiagonal() * (hinv[t - 1] * dhat.col(t - 1));
-        }
-        hinv[t] = sc.H.ldlt().solve(Eigen::MatrixXd::Identity(p, p));
-        dhat.col(t) = gt;
-      }
-      // Back substitution.
-      for (Eigen::Index t = frames - 1; t >= 0; --t) {
-        Eigen::VectorXd rhs = dhat.col(t);
-        if (t + 1 < frames) {
-          const uint8_t* fx = &fixed_all[p * t];
-          const uint8_t* fn = &fixed_all[p * (t + 1)];
-          for (int d = 0; d < p; ++d)
-            if (!fx[d] && !fn[d]) rhs[d] += bs.s * delta(d, t + 1);
-        }
-        delta.col(t) = hinv[t] * rhs;
-      }
-      if (!delta.allFinite())
-        return InvalidInput(
-            "targets: the driving markers do not determine the joints over the "
-            "clip (expected more markers, or l2 > 0)");
-      double scale = 1;
-      bool accepted = false;
-      Eigen::MatrixXd trial_x;
-      for (int bt = 0; bt < 20; ++bt, scale *= 0.5) {
-        trial_x = x + scale * delta;
-        for (Eigen::Index t = 0; t < frames; ++t) clamp(limits, trial_x.col(t).data());
-        const double c2 = clip_cost(trial_x);
-        if (c2 <= cost * (1 + 1e-12) + 1e-300) {
-          cost = c2;
-          accepted = true;
-          break;
-        }
-      }
-      if (!accepted) break;
-      const double moved = (trial_x - x).cwiseAbs().maxCoeff();
-      x = std::move(trial_x);
-      if (moved < tol) done = true;
-    }
-    if (!done && it >= bs.settings.max_iterations) rep.converged = false;
-    rep.iterations += it;
-  }
-
-  rep.mean_iterations /= std::max<Eigen::Index>(frames, 1);
-  // Report: fit over the used points, jitter of the dofs, limits hit.
-  if (report) {
-    double sum = 0, mx = 0;
-    long count = 0;
-    std::vector<Mat4> world(bs.nodes.size());
-    Eigen::Matrix3Xd pts;
+// s > 0: Gauss-Newton over the clip from x, block tridiagonal in time (block Thomas). x: P x T
+// in/out.
+Status bone_clip(const BoneSolver& bs, const Eigen::MatrixXd& targets, const Eigen::MatrixXd* off,
+                 const std::vector<Limit>& limits, Scratch& sc, Eigen::MatrixXd& x,
+                 BoneSolveReport& rep) {
+  const int p = bs.dofs;
+  const Eigen::Index frames = targets.cols();
+  const double tol = bs.settings.tolerance;
+  std::vector<Eigen::MatrixXd> hinv(frames);  // (H_t - E Hinv_{t-1} E)^-1, P x P
+  Eigen::MatrixXd dhat(p, frames), g(p, frames), delta(p, frames);
+  std::vector<uint8_t> fixed_all(p * frames);
+  auto clip_cost = [&](const Eigen::MatrixXd& xx) {
+    double cst = 0;
     for (Eigen::Index t = 0; t < frames; ++t) {
-      bone_pose(bs, x.col(t).data(), world.data(), off ? off->col(t).data() : nullptr, &pts);
-      for (int i = 0; i < n; ++i) {
-        if (!bs.used[i]) continue;
-        const Vec3 yi = targets.block<3, 1>(3 * i, t);
-        if (yi.hasNaN()) {
-          ++rep.missing_markers;
-          continue;
-        }
-        const double d = (yi - pts.col(i)).norm();
-        sum += d * d, mx = std::max(mx, d), ++count;
+      cst += evaluate(bs, xx.col(t).data(), targets.col(t).data(),
+                      off ? off->col(t).data() : nullptr, sc, false, nullptr);
+      if (t > 0) cst += bs.s * (xx.col(t) - xx.col(t - 1)).squaredNorm();
+    }
+    return cst;
+  };
+  double cost = clip_cost(x);
+  int it = 0;
+  bool done = false;
+  for (; it < bs.settings.max_iterations && !done; ++it) {
+    // Forward sweep: build each frame's block and eliminate the previous one.
+    for (Eigen::Index t = 0; t < frames; ++t) {
+      evaluate(bs, x.col(t).data(), targets.col(t).data(), off ? off->col(t).data() : nullptr, sc,
+               true, nullptr);
+      const double ct = (t == 0 || t == frames - 1) ? 1.0 : 2.0;
+      sc.H.diagonal().array() += bs.s * ct;
+      Eigen::VectorXd gt = sc.g - bs.s * ct * x.col(t);
+      if (t > 0) gt += bs.s * x.col(t - 1);
+      if (t + 1 < frames) gt += bs.s * x.col(t + 1);
+      uint8_t* fx = &fixed_all[p * t];
+      std::fill(fx, fx + p, 0);
+      std::vector<uint8_t> fv(p, 0);
+      fix_active(limits, x.col(t).data(), sc.H, gt, fv);
+      std::copy(fv.begin(), fv.end(), fx);
+      if (t > 0) {
+        // E = -s diag(free in both frames).
+        const uint8_t* fp = &fixed_all[p * (t - 1)];
+        Eigen::VectorXd e(p);
+        for (int d = 0; d < p; ++d) e[d] = (fx[d] || fp[d]) ? 0.0 : -bs.s;
+        sc.H -= e.asDiagonal() * hinv[t - 1] * e.asDiagonal();
+        gt -= e.asDiagonal() * (hinv[t - 1] * dhat.col(t - 1));
       }
-      for (const Limit& l : limits)
-        if (x(l.dof, t) <= l.lo + 1e-12 || x(l.dof, t) >= l.hi - 1e-12) ++rep.active_limits;
+      hinv[t] = sc.H.ldlt().solve(Eigen::MatrixXd::Identity(p, p));
+      dhat.col(t) = gt;
     }
-    rep.fit_rmse_mm = count ? std::sqrt(sum / count) : 0;
-    rep.max_error_mm = mx;
-    if (frames > 2 && p > 0) {
-      double j = 0;
-      for (Eigen::Index t = 1; t + 1 < frames; ++t)
-        j += (x.col(t + 1) - 2 * x.col(t) + x.col(t - 1)).cwiseAbs().sum();
-      rep.jitter = j / (double(p) * double(frames - 2));
+    // Back substitution.
+    for (Eigen::Index t = frames - 1; t >= 0; --t) {
+      Eigen::VectorXd rhs = dhat.col(t);
+      if (t + 1 < frames) {
+        const uint8_t* fx = &fixed_all[p * t];
+        const uint8_t* fn = &fixed_all[p * (t + 1)];
+        for (int d = 0; d < p; ++d)
+          if (!fx[d] && !fn[d]) rhs[d] += bs.s * delta(d, t + 1);
+      }
+      delta.col(t) = hinv[t] * rhs;
     }
+    if (!delta.allFinite())
+      return InvalidInput(
+          "targets: the driving markers do not determine the joints over the "
+          "clip (expected more markers, or l2 > 0)");
+    double scale = 1;
+    bool accepted = false;
+    Eigen::MatrixXd trial_x;
+    for (int bt = 0; bt < 20; ++bt, scale *= 0.5) {
+      trial_x = x + scale * delta;
+      for (Eigen::Index t = 0; t < frames; ++t) clamp(limits, trial_x.col(t).data());
+      const double c2 = clip_cost(trial_x);
+      if (c2 <= cost * (1 + 1e-12) + 1e-300) {
+        cost = c2;
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) break;
+    const double moved = (trial_x - x).cwiseAbs().maxCoeff();
+    x = std::move(trial_x);
+    if (moved < tol) done = true;
+  }
+  if (!done && it >= bs.settings.max_iterations) rep.converged = false;
+  rep.iterations += it;
+  return Status::Ok();
+}
+
+// The report's fit over the used points, jitter of the dofs and limits hit.
+void bone_fit_report(const BoneSolver& bs, const Eigen::MatrixXd& targets,
+                     const Eigen::MatrixXd* off, const std::vector<Limit>& limits,
+                     const Eigen::MatrixXd& x, BoneSolveReport& rep) {
+  const int n = bs.points, p = bs.dofs;
+  const Eigen::Index frames = targets.cols();
+  double sum = 0, mx = 0;
+  long count = 0;
+  std::vector<Mat4> world(bs.nodes.size());
+  Eigen::Matrix3Xd pts;
+  for (Eigen::Index t = 0; t < frames; ++t) {
+    bone_pose(bs, x.col(t).data(), world.data(), off ? off->col(t).data() : nullptr, &pts);
+    for (int i = 0; i < n; ++i) {
+      if (!bs.used[i]) continue;
+      const Vec3 yi = targets.block<3, 1>(3 * i, t);
+      if (yi.hasNaN()) {
+        ++rep.missing_markers;
+        continue;
+      }
+      const double d = (yi - pts.col(i)).norm();
+      sum += d * d, mx = std::max(mx, d), ++count;
+    }
+    for (const Limit& l : limits)
+      if (x(l.dof, t) <= l.lo + 1e-12 || x(l.dof, t) >= l.hi - 1e-12) ++rep.active_limits;
+  }
+  rep.fit_rmse_mm = count ? std::sqrt(sum / count) : 0;
+  rep.max_error_mm = mx;
+  if (frames > 2 && p > 0) {
+    double j = 0;
+    for (Eigen::Index t = 1; t + 1 < frames; ++t)
+      j += (x.col(t + 1) - 2 * x.col(t) + x.col(t - 1)).cwiseAbs().sum();
+    rep.jitter = j / (double(p) * double(frames - 2));
+  }
+}
+
+}  // namespace
+
+Status bone_solve(const BoneSolver& bs, const Eigen::MatrixXd& targets, const Eigen::MatrixXd* off,
+                  Eigen::MatrixXd& x, bool warm, BoneSolveReport* report) {
+  const int n = bs.points, p = bs.dofs;
+  if (targets.rows() != 3 * n)
+    return InvalidInput("targets: expected 3N = " + str(3 * n) + " rows, found " +
+                        str(targets.rows()));
+  const Eigen::Index frames = targets.cols();
+  if (off && (off->rows() != 3 * n || off->cols() != frames))
+    return InvalidInput("rest offsets: expected 3N x T");
+  if (!warm || x.rows() != p || x.cols() != frames) x.setZero(p, frames);
+  for (Eigen::Index i = 0; i < targets.size(); ++i)
+    if (std::isinf(targets.data()[i]))
+      return InvalidInput("targets: frame " + str(i / (3 * n)) +
+                          ": an infinite coordinate "
+                          "(expected finite mm, or NaN for missing)");
+  BoneSolveReport rep;
+  const std::vector<Limit> limits = limits_of(bs);
+  Scratch sc(bs);
+  RIGCAST_RETURN_IF_ERROR(bone_frames(bs, targets, off, limits, warm, sc, x, rep));
+  if (bs.s > 0 && frames > 1)
+    RIGCAST_RETURN_IF_ERROR(bone_clip(bs, targets, off, limits, sc, x, rep));
+  rep.mean_iterations /= std::max<Eigen::Index>(frames, 1);
+  if (report) {
+    bone_fit_report(bs, targets, off, limits, x, rep);
     *report = rep;
   }
   return Status::Ok();

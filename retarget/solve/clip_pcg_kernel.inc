@@ -172,9 +172,8 @@ RIGCAST_INLINE void project_rows(const R* const* v, const R* b, R* x, int kp) {
 }
 
 // project_rows over any number of rows, in groups of up to 8. Most frames of a face rig have at
-// most 8 active rows: for them one dispatch and no loop (the float PCG on 4,400 frames of 52
-// modes with 2-4 active rows a frame: 1.02-1.13x). The switch is written twice on purpose: one
-// shared for both paths (a helper, or whole groups then the rest) measured 1.01-1.05x slower.
+// most 8 active rows: for them one dispatch and no loop. The switch is written twice on purpose:
+// sharing one (a helper, or whole groups then the rest) costs the fast path its inlining.
 template <class R, bool kBound>
 RIGCAST_INLINE void project_all(const R* vt, const int* rows, const R* b, int n, R* x, int kp) {
   if (n <= 8) {
@@ -236,7 +235,7 @@ RIGCAST_INLINE void project_all(const R* vt, const int* rows, const R* b, int n,
 }
 
 // The column length: KP > 0 fixes it at compile time (the loops over a column unroll fully and
-// keep it in registers: 1.07x on bench_blendshape_solve), KP = 0 takes pb.kp.
+// keep it in registers), KP = 0 takes pb.kp.
 template <int KP>
 struct ColumnLength {
   static constexpr int kp = KP;

@@ -57,8 +57,8 @@ class AlignedMatrix {
 };
 
 // An allocator whose value-less construct leaves T default-initialised: for vectors that are
-// written before they are read, resize then skips the zeroing pass (the active lists' buffers:
-// 7 MB a window on bench_blendshape_solve).
+// written before they are read, resize then skips the zeroing pass (the active lists' buffers,
+// megabytes a window).
 template <class T>
 struct NoInit : std::allocator<T> {
   template <class U>
@@ -123,9 +123,8 @@ struct ClipArrays {
 // rank per frame) and keeps the active bounds (w_i = V_i. z, orthonormal rows) fixed. An outer
 // primal-dual active-set loop moves bounds in and out over the whole clip until nothing changes.
 // The passes over the clip are the kernels of clip_pcg.h (padded columns, SIMD builds chosen at
-// run time); on bench_blendshape_solve's rig a window takes ~7 outer and ~24 CG iterations, and
-// the kernels run at the machine's compute rate rather than its memory bandwidth (fusing them
-// further, or not storing q, measured slower).
+// run time). They run at the machine's compute rate rather than its memory bandwidth, so fusing
+// them further, or recomputing q instead of storing it, does not pay.
 //
 // From its own start (warm_start) the loop first runs in float: while the active set still moves
 // the face solves are rough (10% of the residual), so float's precision is enough and its kernels
@@ -142,8 +141,8 @@ class ClipSolver {
     const int n3 = 3 * bs.markers;
     d_.setup(bs, fr, t_, 1e-9);  // feasibility tolerance of a free weight
     // The float phase's tolerances are near float rounding (of w = V z, and of the gradient
-    // relative to lambda + 4 s): looser ones (1e-5) left ~50 bounds per window on
-    // bench_blendshape_solve for the double phase to move, and 1.4x the CG iterations.
+    // relative to lambda + 4 s): looser ones leave bounds for the double phase to move, which
+    // costs more CG iterations than the float phase saves.
     f_.setup(bs, fr, t_, 1e-7);
     d_.k.product(d_.u.data(), d_.kp, n3, fr.y.data(), n3, t_, d_.g.data(), d_.kp);
     d_.g.map().topRows(kf_).colwise() -= bs.vh;
@@ -159,8 +158,8 @@ class ClipSolver {
 
   // The start of the clip solve: the unbounded smoothed clip, exact (one tridiagonal solve per
   // mode, masks ignored; in float), clamped to the bounds. w: Kf x T and its active set, out. On
-  // bench_blendshape_solve's rig it is closer to the solution than the per-frame bounded
-  // solutions (at most 7 outer iterations per window instead of 8) and costs less than they do.
+  // smooth clips it is closer to the solution than the per-frame bounded solutions (fewer outer
+  // iterations) and costs less than they do.
   void warm_start(Eigen::MatrixXd& w, State& state) {
     act_off_.assign(t_ + 1, 0);  // nothing active: precondition() does not project
     act_.clear();
@@ -233,8 +232,7 @@ class ClipSolver {
       // or the changes stop falling (rounding could make a bound with a zero multiplier flip back
       // and forth). Next to nothing: few changes (<= T/256) that fall so fast (c^2 < the last
       // step's) that at that rate the next step would change none. The tight solve then stands in
-      // for that rough step; should its check still find changes, the double loop goes on. On
-      // bench_blendshape_solve's goal case it saves a step in 4 of 5 windows (1.04x).
+      // for that rough step; should its check still find changes, the double loop goes on.
       int last = std::numeric_limits<int>::max();
       while (outer < max_outer / 2) {
         ++outer;
@@ -277,8 +275,7 @@ class ClipSolver {
 
   // Most of the tight solve in float: the correction of z for the residual in double, solved in
   // float to 1e-5 of it (float's reach) or thr (mixed-precision iterative refinement). The tight
-  // double solve that follows starts there and only finishes it; on bench_blendshape_solve it
-  // then takes 0-3 CG iterations instead of 8 (s = 5 with masks: 3 in all instead of 24).
+  // double solve that follows starts there and only finishes it, in a few CG iterations.
   void refine(BlendshapeSolveReport& rep) {
     d_.k.gradient(d_.pb, d_.g.data(), d_.z.data(), d_.r.data());  // H z - g
     // Projected in double: in float the multipliers' part (the size of g) would leave rounding
