@@ -7,6 +7,8 @@
   installed package compiles on its own.
 - No library folder names a command-line flag in a string literal: only cli/ knows flags.
 - Every included rigcast header exists.
+- No function in a library folder or cli/ is longer than 150 lines, unless the comment right
+  above it says why it is long (a line containing "long because").
 
 Usage: layout_check.py SOURCE_DIR. Prints one line per finding and exits 1 if there is any.
 """
@@ -31,6 +33,37 @@ INCLUDE = re.compile(r'^\s*#\s*include\s+"rigcast/([a-z_]+)/([^"]+)"', re.M)
 # A string literal that starts with a long flag ("--scale: ...", "--k says"), or such a flag
 # after a space inside a literal ("pass --static-only").
 FLAG = re.compile(r'"(?:(?:[^"\\\n]|\\.)*?[ (/,\'])?--[a-z][a-z0-9-]*(?:[^"\\\n]|\\.)*"')
+
+
+MAX_FUNCTION_LINES = 150
+
+
+def long_functions(rel, lines):
+    """Functions (a definition at column 0 whose body closes with '}' at column 0) longer than
+    MAX_FUNCTION_LINES, as findings."""
+    out = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        starts = (line and not line[0].isspace() and "(" in line and
+                  not line.startswith(("//", "#", "}", "namespace", "using", "template", "struct",
+                                       "class", "enum", "extern", "static_assert")))
+        if starts:
+            j = i
+            while j < len(lines) and not lines[j].rstrip().endswith(("{", ";", "}")):
+                j += 1
+            if j < len(lines) and lines[j].rstrip().endswith("{"):
+                k = j + 1
+                while k < len(lines) and lines[k] != "}":
+                    k += 1
+                n = k - i + 1
+                above = lines[i - 1] if i > 0 else ""
+                if n > MAX_FUNCTION_LINES and "long because" not in above:
+                    out.append(f"{rel}:{i + 1}: a function of {n} lines (at most "
+                               f"{MAX_FUNCTION_LINES}, or say why above it): {line[:60]}")
+                i = k
+        i += 1
+    return out
 
 
 def internal_headers(root):
@@ -75,6 +108,7 @@ def main():
                     public = rel.endswith(".h") and rel.replace(os.sep, "/") not in internal
                     if public and folder != "cli" and hdr in internal:
                         findings.append(f"{rel}: an installed header includes the internal {hdr}")
+                findings.extend(long_functions(rel, src.split("\n")))
                 if folder != "cli":
                     for lineno, line in enumerate(strip_comments(src).split("\n"), 1):
                         for lit in FLAG.findall(line):
