@@ -6,37 +6,11 @@
 
 #include "rigcast/app/batch_run.h"
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/media/svg_chart.h"
 
 namespace rigcast::batch_detail {
-namespace {
-
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-std::string html_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        o += "&lt;";
-        break;
-      case '>':
-        o += "&gt;";
-        break;
-      case '&':
-        o += "&amp;";
-        break;
-      case '"':
-        o += "&quot;";
-        break;
-      default:
-        o += c;
-    }
-  }
-  return o;
-}
-
-}  // namespace
 
 std::string format_duration(double s) {
   if (!std::isfinite(s) || s < 0) s = 0;
@@ -79,7 +53,7 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
           "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
           "td,th{border:1px solid #ccc;padding:2px 8px;text-align:left}td.n{text-align:right}"
           "tr.failed{background:#fdd}tr.skipped{color:#777}</style></head><body>\n"
-       << "<h1>rigcast batch</h1>\n<p>" << html_escape(o.manifest) << ", shard " << o.shard << "/"
+       << "<h1>rigcast batch</h1>\n<p>" << xml_escape(o.manifest) << ", shard " << o.shard << "/"
        << o.shards << ", " << jobs << " threads: " << sum.done << " done, " << sum.skipped
        << " skipped (up to date), " << sum.failed << " failed, " << sum.outputs_written
        << " outputs written in " << format_duration(sum.seconds) << ".</p>\n"
@@ -102,10 +76,10 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
                   "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
                   "<td class=n>%.2e</td><td class=n>%.3f</td>",
                   r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.seconds);
-    html << "<tr class=\"" << r.status << "\"><td>" << html_escape(r.line) << "</td><td>"
-         << html_escape(r.character) << "</td><td>" << r.status << "</td>" << nums << "<td>"
-         << html_escape(fs::path(r.output).lexically_relative(m.folder).string()) << "</td><td>"
-         << html_escape(r.error) << "</td></tr>\n";
+    html << "<tr class=\"" << r.status << "\"><td>" << xml_escape(r.line) << "</td><td>"
+         << xml_escape(r.character) << "</td><td>" << r.status << "</td>" << nums << "<td>"
+         << xml_escape(fs::path(r.output).lexically_relative(m.folder).string()) << "</td><td>"
+         << xml_escape(r.error) << "</td></tr>\n";
   }
   html << "</table>\n</body></html>\n";
   RIGCAST_RETURN_IF_ERROR(write_text_atomic(run.report, rep.dump(2) + "\n"));
