@@ -1,7 +1,8 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
-# One test executable per module folder (tests/io, tests/pca, ...), mirroring the source tree.
+# One test executable per library folder (tests/take, tests/rig, ...), mirroring the source tree;
+# tests/cli runs the executable.
 foreach(module take rig pca retarget perception app cli)
   file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp")
   if(NOT srcs)
