@@ -3,7 +3,9 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/media/svg_chart.h"
 #include "rigcast/pca/basis.h"
 #include "rigcast/pca/basis_json.h"
 #include "rigcast/pca/param_take.h"
@@ -14,6 +16,41 @@ namespace rigcast {
 namespace {
 
 std::string stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
+
+// The report as a page a person reads: per clip its numbers and, with previews, its sheet.
+std::string retarget_report_html(const RetargetOptions& o, const std::string& solver,
+                                 const std::vector<ClipReport>& reports,
+                                 const std::vector<std::string>& previews) {
+  const std::filesystem::path dir = std::filesystem::absolute(o.report).parent_path();
+  std::string h =
+      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>rigcast retarget</title>"
+      "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
+      "td,th{border:1px solid #ccc;padding:2px 8px}td.n{text-align:right}"
+      "img{max-width:100%;border:1px solid #ccc}</style></head><body>\n<h1>rigcast retarget</h1>\n"
+      "<p>" +
+      xml_escape(o.character) + " with " + xml_escape(o.map) + ", solver " + xml_escape(solver) +
+      ".</p>\n<table><tr><th>clip</th><th>frames</th><th>fit RMSE (mm)</th>"
+      "<th>max error (mm)</th><th>jitter</th><th>solve (s)</th></tr>\n";
+  for (const ClipReport& r : reports) {
+    char nums[256];
+    std::snprintf(nums, sizeof nums,
+                  "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
+                  "<td class=n>%.2e</td><td class=n>%.4f</td>",
+                  r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.solve_seconds);
+    h += "<tr><td>" + xml_escape(r.name) + "</td>" + nums + "</tr>\n";
+  }
+  h += "</table>\n";
+  for (size_t i = 0; i < previews.size() && i < reports.size(); ++i) {
+    if (previews[i].empty()) continue;
+    std::error_code ec;
+    const auto rel = std::filesystem::relative(std::filesystem::absolute(previews[i]), dir, ec);
+    h += "<h2>" + xml_escape(reports[i].name) + "</h2>\n<p>Green: the warped markers; red: " +
+         "where the posed face puts them.</p>\n<img src=\"" +
+         xml_escape(ec ? previews[i] : rel.generic_string()) + "\" alt=\"" +
+         xml_escape(reports[i].name) + "\">\n";
+  }
+  return h + "</body></html>\n";
+}
 
 }  // namespace
 
@@ -46,14 +83,38 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
                           basis ? &basis->stabilization : nullptr);
   if (!rig.ok()) return rig.status();
 
+  if (!o.preview_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.preview_dir, ec);
+    if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
+  }
   std::vector<AnimationClip> clips;
   std::vector<ClipReport> reports;
+  std::vector<std::string> previews;  // per clip, the sheet's path (empty without previews)
   auto run = [&](MarkerTake take, const std::string& name) -> Status {
     AnimationClip clip;
     ClipReport report;
-    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report));
+    Eigen::MatrixXd warped;
+    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report,
+                                          o.preview_dir.empty() ? nullptr : &warped));
+    std::string sheet;
+    if (!o.preview_dir.empty()) {
+      sheet = (std::filesystem::path(o.preview_dir) / (name + ".png")).string();
+      for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, sheet));
+      auto p = write_retarget_preview(*rig, clip, warped, sheet);
+      if (!p.ok()) return p.status();
+      if (log) {
+        std::string frames;
+        for (const PreviewFrame& f : p->frames)
+          frames += (frames.empty() ? "" : ", ") + std::to_string(f.frame) +
+                    (f.label.empty() ? "" : " (" + f.label + ")");
+        log->push_back(sheet + ": " + std::to_string(p->width) + " x " + std::to_string(p->height) +
+                       " contact sheet, frames " + frames);
+      }
+    }
     clips.push_back(std::move(clip));
     reports.push_back(report);
+    previews.push_back(sheet);
     return Status::Ok();
   };
   for (const auto& path : o.takes) {
@@ -98,6 +159,10 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   if (!o.report.empty()) {
     const std::string text = rep.dump(2) + "\n";
     RIGCAST_RETURN_IF_ERROR(write_text_atomic(o.report, text));
+    const std::string html = std::filesystem::path(o.report).replace_extension(".html").string();
+    for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, html));
+    RIGCAST_RETURN_IF_ERROR(
+        write_text_atomic(html, retarget_report_html(o, rig->solver->type(), reports, previews)));
   }
   if (log) log->push_back(o.out + ": " + std::to_string(clips.size()) + " animation(s)");
   return Status::Ok();

@@ -19,9 +19,10 @@ struct RetargetOptions {
   std::vector<std::string> params;  // or PCA parameter files (with basis + speaker)
   std::string basis, speaker;
   bool static_only = false;
-  std::string solver;  // overrides the map's solver type when set
-  std::string out;     // .glb or .gltf
-  std::string report;  // optional JSON report
+  std::string solver;       // overrides the map's solver type when set
+  std::string out;          // .glb or .gltf
+  std::string report;       // optional JSON report (+ an HTML page beside it, R.html)
+  std::string preview_dir;  // optional: a contact sheet per clip, <preview_dir>/<clip>.png
   TakeReadOptions read;
 };
 

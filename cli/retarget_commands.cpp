@@ -64,7 +64,11 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--out", rt->out, "Animated character to write (.glb or .gltf)")->required();
-  cmd->add_option("--report", rt->report, "JSON report: per clip frames, fit error, jitter, time");
+  cmd->add_option("--report", rt->report,
+                  "JSON report: per clip frames, fit error, jitter, time (+ R.html beside it)");
+  cmd->add_option("--preview", rt->preview_dir,
+                  "Folder for a contact sheet per clip (DIR/<clip>.png): the posed face at "
+                  "telling frames, front and three-quarter");
   cmd->callback([rt, action] {
     *action = [rt] {
       std::vector<std::string> log;

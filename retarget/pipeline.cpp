@@ -116,7 +116,7 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
 }
 
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
-                     AnimationClip& clip, ClipReport& report) {
+                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped) {
   if (!rig.stable.empty()) {
     auto r = stabilize(take, rig.stable, rig.stable_reference);
     if (!r.ok()) return InvalidInput(name + ": " + r.status().message());
@@ -147,6 +147,7 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   report.name = name;
   RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
   report.frames = static_cast<int>(t);
+  if (warped) *warped = std::move(targets);
   return Status::Ok();
 }
 

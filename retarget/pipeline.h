@@ -47,7 +47,9 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
 // One clip: the take's map markers, stabilised onto the neutral frame when the map says so,
 // warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps. Taken
 // by value: it is stabilised and reordered in place (move it in when it is not needed after).
+// With `warped`, it also gets the warped markers the solve fitted (3N x T, mesh space, NaN =
+// missing): what a preview draws on the face.
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
-                     AnimationClip& clip, ClipReport& report);
+                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped = nullptr);
 
 }  // namespace rigcast

@@ -46,7 +46,8 @@ echo "== rigcast retarget: captured takes onto the Rocketbox character (animated
 "$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
   --map "$here/characters/rocketbox_male_08.map.json" \
   --markers "$here/animface_cheeks.c3d" --markers "$here/animface_eyebrows.c3d" \
-  --out "$out/rocketbox_male_08_animated.glb" --report "$out/retarget_report.json"
+  --out "$out/rocketbox_male_08_animated.glb" --report "$out/retarget_report.json" \
+  --preview "$out/previews/blendshape"
 echo "== rigcast retarget: PCA parameters (k = 33) onto the same character"
 "$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
   --map "$here/characters/rocketbox_male_08.map.json" \
@@ -56,9 +57,14 @@ echo "== rigcast retarget: the same takes with the jaw bone driven (hybrid: Bip0
 "$rigcast" retarget --character "$here/characters/rocketbox_male_08.glb" \
   --map "$here/characters/rocketbox_male_08.map.json" --solver hybrid \
   --markers "$here/animface_cheeks.c3d" --markers "$here/animface_eyebrows.c3d" \
-  --out "$out/rocketbox_male_08_hybrid.glb" --report "$out/retarget_hybrid_report.json"
+  --out "$out/rocketbox_male_08_hybrid.glb" --report "$out/retarget_hybrid_report.json" \
+  --preview "$out/previews/hybrid"
 echo "== rigcast batch: takes and PCA parameters onto every bundled character (samples/batch.json)"
 RIGCAST_DEMO_OUT="$(cd "$out" && pwd)" "$rigcast" batch "$here/batch.json"
-echo "== demo done: outputs in $out (open $out/pca_evaluation/report.html and"
-echo "   $out/perception_analysis/report.html; the .glb files play in"
-echo "   any glTF viewer or Blender)"
+echo "== demo done: outputs in $out. Open:"
+echo "   $out/pca_evaluation/report.html       the paper's objective evaluation (Fig. 3, 4, Table 1)"
+echo "   $out/perception_analysis/report.html  the perceptual test's analysis (simulated votes)"
+echo "   $out/retarget_report.html             the retargets, with contact sheets of the face"
+echo "   $out/previews/*/*.png                 the contact sheets (blendshape and hybrid solves)"
+echo "   $out/batch/report.html                the batch run"
+echo "   the .glb files play in any glTF viewer or Blender"
