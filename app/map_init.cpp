@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <regex>
 
+#include "rigcast/app/map_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
@@ -117,6 +118,12 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   map.solver.set_number("l2", 1e-3);
   map.file = o.out;
   RIGCAST_RETURN_IF_ERROR(save_correspondence_map(map, o.out));
+  if (!o.preview.empty()) {
+    for (const std::string& in : {o.markers, o.character, o.out})
+      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.preview));
+    RIGCAST_RETURN_IF_ERROR(write_map_preview(*character, map, o.preview));
+    if (log) log->push_back(o.preview + ": the map's points on the neutral face");
+  }
   if (log) {
     char buf[256];
     std::snprintf(buf, sizeof buf,

@@ -23,6 +23,7 @@ struct MapInitOptions {
   std::vector<std::string> stabilize;                  // recorded in the map
   std::string drop;  // regex of markers to leave out of the map (e.g. eyelids)
   std::string out;
+  std::string preview;  // optional: a PNG of the map's points on the neutral face
 };
 
 Status map_init(const MapInitOptions& options, std::vector<std::string>* log);

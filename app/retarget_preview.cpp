@@ -6,6 +6,7 @@
 #include <cmath>
 #include <set>
 
+#include "rigcast/app/face_camera.h"
 #include "rigcast/media/mesh_raster.h"
 #include "rigcast/media/png_image.h"
 #include "rigcast/rig/clip_pose.h"
@@ -24,80 +25,6 @@ int arg_max(const Eigen::VectorXd& v, bool smallest = false) {
     if (best < 0 || (smallest ? v[i] < v[best] : v[i] > v[best])) best = static_cast<int>(i);
   }
   return best;
-}
-
-// The vertices the map's points are made of, and per point its (vertex slot, weight) terms.
-struct PointStencil {
-  std::vector<int> vertices;
-  std::vector<std::vector<std::pair<int, double>>> terms;  // one per marker
-};
-
-PointStencil point_stencil(const CharacterMesh& mesh, const CorrespondenceMap& map) {
-  PointStencil s;
-  auto slot = [&](int v) {
-    const auto it = std::find(s.vertices.begin(), s.vertices.end(), v);
-    if (it != s.vertices.end()) return static_cast<int>(it - s.vertices.begin());
-    s.vertices.push_back(v);
-    return static_cast<int>(s.vertices.size()) - 1;
-  };
-  for (const MarkerCorrespondence& mc : map.markers) {
-    std::vector<std::pair<int, double>> t;
-    if (mc.vertex >= 0) {
-      t.emplace_back(slot(mc.vertex), 1.0);
-    } else if (mc.triangle >= 0 && mc.triangle < mesh.triangles.cols()) {
-      for (int k = 0; k < 3; ++k)
-        t.emplace_back(slot(mesh.triangles(k, mc.triangle)), mc.barycentric[k]);
-    }
-    s.terms.push_back(std::move(t));
-  }
-  return s;
-}
-
-Eigen::Matrix3Xd stencil_points(const PointStencil& s, const Eigen::Matrix3Xd& posed) {
-  Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Zero(3, s.terms.size());
-  for (size_t i = 0; i < s.terms.size(); ++i) {
-    if (s.terms[i].empty()) p.col(i).setConstant(NAN);
-    for (const auto& [slot, w] : s.terms[i]) p.col(i) += w * posed.col(slot);
-  }
-  return p;
-}
-
-// Outward direction of the face: the mean of the area-weighted vertex normals at the points.
-Eigen::Vector3d face_front(const CharacterMesh& mesh, const std::vector<int>& vertices) {
-  std::vector<char> want(mesh.neutral.cols(), 0);
-  for (int v : vertices)
-    if (v >= 0 && v < mesh.neutral.cols()) want[v] = 1;
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (Eigen::Index f = 0; f < mesh.triangles.cols(); ++f) {
-    const Eigen::Vector3i t = mesh.triangles.col(f);
-    if (!(want[t[0]] || want[t[1]] || want[t[2]])) continue;
-    const Eigen::Vector3d n = (mesh.neutral.col(t[1]) - mesh.neutral.col(t[0]))
-                                  .cross(mesh.neutral.col(t[2]) - mesh.neutral.col(t[0]));
-    if (n.allFinite()) sum += n;
-  }
-  return sum.norm() > 0 ? Eigen::Vector3d(sum.normalized()) : Eigen::Vector3d::UnitZ();
-}
-
-// Up on screen: from the chin towards the forehead where the map names them, else the axis
-// (+Y, then +Z) least aligned with `front`, made perpendicular to it.
-Eigen::Vector3d face_up(const CorrespondenceMap& map, const Eigen::Matrix3Xd& points,
-                        const Eigen::Vector3d& front) {
-  auto lower = [](std::string s) {
-    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return s;
-  };
-  Eigen::Vector3d top = Eigen::Vector3d::Zero(), chin = Eigen::Vector3d::Zero();
-  int nt = 0, nc = 0;
-  for (size_t i = 0; i < map.markers.size() && i < static_cast<size_t>(points.cols()); ++i) {
-    const std::string n = lower(map.markers[i].name);
-    if (n.find("forehead") != std::string::npos) top += points.col(i), ++nt;
-    if (n.find("chin") != std::string::npos) chin += points.col(i), ++nc;
-  }
-  Eigen::Vector3d up = nt && nc                    ? Eigen::Vector3d(top / nt - chin / nc)
-                       : std::abs(front.y()) < 0.9 ? Eigen::Vector3d::UnitY()
-                                                   : Eigen::Vector3d::UnitZ();
-  up -= up.dot(front) * front;
-  return up.norm() > 1e-9 ? Eigen::Vector3d(up.normalized()) : Eigen::Vector3d::UnitY();
 }
 
 std::string frame_label(const PreviewFrame& f, double fit_mm) {
@@ -184,21 +111,12 @@ Expected<PreviewReport> write_retarget_preview(const RetargetRig& rig, const Ani
   PreviewReport rep;
   rep.frames = preview_frames(displacement, fit, o.frames);
 
-  // Cameras on the neutral face: front, and three-quarter (35 degrees about up).
-  const Eigen::Vector3d front = face_front(mesh, stencil.vertices);
-  const Eigen::Vector3d up = face_up(map, q0, front);
-  CameraFit fit_front;
-  fit_front.width = o.view_width;
-  fit_front.height = o.view_height;
-  fit_front.front = front;
-  fit_front.up = up;
-  fit_front.fill = 0.62;
-  CameraFit fit_side = fit_front;
-  fit_side.front = Eigen::AngleAxisd(35.0 * M_PI / 180.0, up) * front;
-  // In mm: the cameras' framing assumes millimetre-sized scenes.
+  // In mm: the cameras' framing assumes millimetre-sized scenes. Front and three-quarter.
   const double mm = map.mesh_unit_mm;
   const Eigen::Matrix3Xd q0_mm = q0 * mm;
-  const Camera cams[2] = {fit_camera(q0_mm, fit_front), fit_camera(q0_mm, fit_side)};
+  const Camera cams[2] = {
+      face_camera(mesh, map, stencil.vertices, q0_mm, o.view_width, o.view_height, 0.0),
+      face_camera(mesh, map, stencil.vertices, q0_mm, o.view_width, o.view_height, 35.0)};
 
   const int cell_w = 2 * o.view_width + kGap, cell_h = kLabelBand + o.view_height;
   const int cols = 2, rows = (static_cast<int>(rep.frames.size()) + cols - 1) / cols;

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "rigcast/app/map_init.h"
+#include "rigcast/app/map_preview.h"
 #include "rigcast/app/retarget_command.h"
 #include "rigcast/cli/command.h"
 #include "rigcast/retarget/rig_solver.h"
@@ -92,6 +93,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
       ->delimiter(',');
   cmd->add_option("--drop", mi->second.drop, "Leave out markers whose whole name matches");
   cmd->add_option("--out", mi->second.out, "Map to write (MAP.json)")->required();
+  cmd->add_option("--preview", mi->second.preview,
+                  "Also draw the map's points on the neutral face (PNG)");
   cmd->callback([mi, action] {
     *action = [mi] {
       mi->second.landmarks.clear();
@@ -107,6 +110,23 @@ void add_retarget_commands(CLI::App& app, Action* action) {
       }
       std::vector<std::string> log;
       return print_log(map_init(mi->second, &log), log);
+    };
+  });
+
+  auto mp = std::make_shared<MapPreviewCommand>();
+  cmd = map->add_subcommand("preview", "Draw a map's points on the character's neutral face");
+  cmd->add_option("--character", mp->character, "Character file or OBJ folder")->required();
+  cmd->add_option("--neutral", mp->neutral, "OBJ folder: the neutral shape's file name");
+  cmd->add_option("--map", mp->map, "Correspondence map")->required();
+  cmd->add_option("--out", mp->out, "PNG to write: front and profile, every point labelled")
+      ->required();
+  cmd->footer(
+      "\nExample: rigcast map preview --character samples/characters/rocketbox_male_08.glb \\\n"
+      "  --map samples/characters/rocketbox_male_08.map.json --out map.png");
+  cmd->callback([mp, action] {
+    *action = [mp] {
+      std::vector<std::string> log;
+      return print_log(map_preview(*mp, &log), log);
     };
   });
 

@@ -46,8 +46,8 @@ int64_t render_mesh(const Camera& camera, const Eigen::Matrix3Xd& vertices,
 void render_points(const Camera& camera, const Eigen::Matrix3Xd& points, double radius_px,
                    const Rgb& colour, Image& image, int x0 = 0);
 
-// `text` in a 5 x 7 pixel font scaled by `scale` (letters, digits and . , : ; - _ / ( ) = + # %
-// and space; lower case is drawn as upper case, other characters as a box), top-left corner at
+// `text` in a 5 x 7 pixel font scaled by `scale` (letters, digits, space and . , : ; - _ / ( ) =
+// + # % ' " < >; lower case is drawn as upper case, other characters as a box), top-left corner at
 // (x, y). Returns the width drawn, in pixels.
 int draw_text(Image& image, int x, int y, const std::string& text, const Rgb& colour,
               int scale = 2);
