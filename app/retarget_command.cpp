@@ -112,6 +112,14 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
                        " contact sheet, frames " + frames);
       }
     }
+    if (log && report.head_motion_mm > 2.0) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.1f", report.head_motion_mm);
+      log->push_back("warning: " + name + ": the head moves by up to " + buf +
+                     " mm in this take and the map stabilises nothing: name stable markers "
+                     "(forehead, nose bridge) in its \"stabilize\", or the solve explains head "
+                     "motion as expressions");
+    }
     clips.push_back(std::move(clip));
     reports.push_back(report);
     previews.push_back(sheet);

@@ -1,9 +1,11 @@
 #include "rigcast/retarget/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
+#include "rigcast/take/rigid_fit.h"
 #include "rigcast/take/take_io.h"
 #include "rigcast/take/take_prepare.h"
 
@@ -38,6 +40,54 @@ Expected<Eigen::Matrix3Xd> frame_points(const MarkerTake& take, int frame,
   return p;
 }
 
+// Frames of `take` (its markers in the map's order) for head_motion_mm: up to `count` spread
+// over the clip, side by side (3 x n per frame, NaN where missing).
+Eigen::Matrix3Xd head_motion_sample(const MarkerTake& take, int count) {
+  const Eigen::Index n = take.marker_count(), t = take.frame_count();
+  const Eigen::Index frames = std::min<Eigen::Index>(t, count);
+  Eigen::Matrix3Xd out(3, n * frames);
+  for (Eigen::Index k = 0; k < frames; ++k) {
+    const Eigen::Index f = frames > 1 ? k * (t - 1) / (frames - 1) : 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      out.col(k * n + i) = take.valid(i, f) ? Eigen::Vector3d(take.positions.block<3, 1>(3 * i, f))
+                                            : Eigen::Vector3d::Constant(NAN);
+  }
+  return out;
+}
+
+// How far the head moves within the take: the largest RMS distance, over the sampled frames,
+// between where each frame's rigid fit and the first frame's put the neutral markers (3 x n,
+// mm). The fit is reweighted so that the markers the face moves (lips, jaw, brows) drop out.
+double head_motion_mm(const Eigen::Matrix3Xd& neutral, const Eigen::Matrix3Xd& frames) {
+  const Eigen::Index n = neutral.cols();
+  if (n < 3 || frames.cols() % n != 0) return 0;
+  double worst = 0;
+  Eigen::Matrix3Xd first;
+  for (Eigen::Index k = 0; k < frames.cols() / n; ++k) {
+    Eigen::VectorXd w(n);
+    Eigen::Matrix3Xd target = frames.middleCols(k * n, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      w[i] = target.col(i).allFinite() ? 1.0 : 0.0;
+      if (!w[i]) target.col(i) = neutral.col(i);
+    }
+    // Reweighted (Cauchy, 1 mm): the markers the face moves drop out, the rigid ones hold it.
+    Expected<RigidFit> fit = rigid_fit(neutral, target, w);
+    for (int it = 0; it < 4 && fit.ok(); ++it) {
+      const Eigen::Matrix3Xd r = fit->apply(neutral) - target;
+      Eigen::VectorXd wr = w;
+      for (Eigen::Index i = 0; i < n; ++i) wr[i] *= 1.0 / (1.0 + r.col(i).squaredNorm());
+      auto next = rigid_fit(neutral, target, wr);
+      if (!next.ok()) break;
+      fit = std::move(next);
+    }
+    if (!fit.ok()) continue;
+    const Eigen::Matrix3Xd placed = fit->apply(neutral);
+    if (first.cols() == 0) first = placed;
+    worst = std::max(worst, std::sqrt((placed - first).colwise().squaredNorm().mean()));
+  }
+  return worst;
+}
+
 }  // namespace
 
 Expected<RetargetRig> retarget_rig(const std::string& character, const std::string& neutral,
@@ -55,6 +105,7 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                                    CorrespondenceMap map, const std::string& solver_type,
                                    const StabilizeSettings* head_space) {
   RetargetRig rig;
+  rig.head_space = head_space != nullptr;
   rig.character = std::move(character);
   rig.map = std::make_shared<const CorrespondenceMap>(std::move(map));
   const CorrespondenceMap& m = *rig.map;
@@ -142,11 +193,15 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   clip.name = name;
   clip.rate_hz = take.rate_hz;
   clip.frames = static_cast<int>(t);
+  // Head motion is judged on up to 400 frames spread over the clip, before the take goes.
+  Eigen::Matrix3Xd positions;
+  if (rig.stable.empty() && !rig.head_space) positions = head_motion_sample(take, 400);
   take = MarkerTake{};  // the targets hold what the solve needs: keep peak memory down
   report = ClipReport{};
   report.name = name;
   RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
   report.frames = static_cast<int>(t);
+  if (positions.cols() > 0) report.head_motion_mm = head_motion_mm(rig.source_neutral, positions);
   if (warped) *warped = std::move(targets);
   return Status::Ok();
 }

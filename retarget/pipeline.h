@@ -29,6 +29,7 @@ struct RetargetRig {
   Eigen::Matrix3Xd source_neutral;    // 3 x N, mm: the markers' neutral positions
   Eigen::Matrix3Xd stable_reference;  // 3 x S, mm: the neutral frame's stable markers
   std::vector<std::string> stable;    // markers clips are stabilised on (empty = none)
+  bool head_space = false;            // clips come stabilised (a PCA basis's head space)
 };
 
 // Loads the character and map and binds them (solver_type empty = the map's). With

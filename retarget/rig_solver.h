@@ -13,6 +13,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct ClipReport {
   double max_error_mm = 0;   // the largest such distance, mm
   double jitter = 0;         // mean |second difference| of the solved channels
   double solve_seconds = 0;  // the solve alone, no I/O
+  // Without stabilisation: how far the take's head moves (the largest RMS displacement of the
+  // neutral markers under each frame's rigid fit, mm); NaN when the clip was stabilised.
+  double head_motion_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 class RigSolver {

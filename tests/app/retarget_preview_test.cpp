@@ -33,7 +33,9 @@ TEST(PreviewFrames, NeutralWidestAndWorstThenEvenlySpaced) {
   for (size_t i = 0; i < frames.size(); ++i) {
     if (!frames[i].label.empty()) by_label[frames[i].label] = frames[i].frame;
     distinct.insert(frames[i].frame);
-    if (i > 0) EXPECT_LT(frames[i - 1].frame, frames[i].frame);
+    if (i > 0) {
+      EXPECT_LT(frames[i - 1].frame, frames[i].frame);
+    }
   }
   EXPECT_EQ(distinct.size(), 8u);
   EXPECT_EQ(by_label["neutral"], 5);
@@ -107,6 +109,52 @@ TEST(RetargetPreview, TheSheetShowsTheTakesWidestOpening) {
   std::stringstream ss;
   ss << html.rdbuf();
   EXPECT_NE(ss.str().find("sheets/jaw.png"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rigcast
+
+namespace rigcast {
+namespace {
+
+// A take of the sheet face whose head slides 6 mm sideways over the clip (and, for `still`, does
+// not), retargeted through a map that stabilises nothing.
+std::vector<std::string> retarget_log(bool still) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.file("face"));
+  test::write_sheet_face(dir.file("face"));
+  auto c = load_character(dir.file("face"));
+  std::vector<int> verts;
+  for (int v = 0; v < 144; v += 7) verts.push_back(v);
+  CorrespondenceMap map = test::identity_map(c->meshes[0].neutral, verts, 10.0);
+  EXPECT_TRUE(save_correspondence_map(map, dir.file("map.json")).ok());
+  std::vector<std::string> names;
+  for (const auto& m : map.markers) names.push_back(m.name);
+  MarkerTake take = make_empty_take(names, 50);
+  take.rate_hz = 25;
+  for (int t = 0; t < 50; ++t)
+    for (size_t i = 0; i < names.size(); ++i)
+      take.positions.block<3, 1>(3 * i, t) =
+          map.neutral_positions.at(names[i]) + Eigen::Vector3d(still ? 0.0 : 6.0 * t / 49, 0, 0);
+  update_validity(take);
+  EXPECT_TRUE(write_take(take, dir.file("slide.c3d")).ok());
+  RetargetOptions o;
+  o.character = dir.file("face");
+  o.map = dir.file("map.json");
+  o.takes = {dir.file("slide.c3d")};
+  o.out = dir.file("out.glb");
+  std::vector<std::string> log;
+  Status s = retarget(o, &log);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return log;
+}
+
+TEST(RetargetHeadMotion, AMovingHeadWithoutStabilisationIsNamed) {
+  bool warned = false;
+  for (const auto& l : retarget_log(false))
+    warned = warned || l.find("warning: slide: the head moves by up to 6.0 mm") == 0;
+  EXPECT_TRUE(warned);
+  for (const auto& l : retarget_log(true)) EXPECT_EQ(l.find("warning"), std::string::npos) << l;
 }
 
 }  // namespace
