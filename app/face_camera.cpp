@@ -7,7 +7,6 @@
 #include <string>
 
 namespace rigcast {
-namespace {
 
 // Outward direction of the face: the mean of the area-weighted vertex normals at the points.
 Eigen::Vector3d face_front(const CharacterMesh& mesh, const std::vector<int>& vertices) {
@@ -52,8 +51,6 @@ Eigen::Vector3d face_up(const CorrespondenceMap& map, const Eigen::Matrix3Xd& po
   }
   return up;
 }
-
-}  // namespace
 
 PointStencil point_stencil(const CharacterMesh& mesh, const CorrespondenceMap& map) {
   PointStencil s;

@@ -1,17 +1,81 @@
 #include "rigcast/app/map_init.h"
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <regex>
 
+#include "rigcast/app/face_camera.h"
 #include "rigcast/app/map_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
+#include "rigcast/take/stable_markers.h"
 #include "rigcast/take/take_io.h"
 
 namespace rigcast {
+
+namespace {
+
+// Markers that move in speech, by name (when a take's names say it): never stable.
+bool moves_in_speech(std::string name) {
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* part : {"brow", "lid", "eye", "cheek", "lip", "mouth", "jaw", "chin"})
+    if (name.find(part) != std::string::npos) return true;
+  return false;
+}
+
+// The stable markers map init records when none are given: those on the rigid upper face
+// (10 mm or more above the nose tip, the map's most forward point, and not named as a part that
+// moves in speech) whose pairwise distances change least over the take.
+Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
+                                                         const CharacterMesh& mesh,
+                                                         const CorrespondenceMap& map,
+                                                         std::vector<std::string>* log) {
+  auto q = surface_points(mesh, map);
+  if (!q.ok()) return q.status();
+  std::vector<int> vertices;
+  for (const MarkerCorrespondence& m : map.markers)
+    if (m.vertex >= 0)
+      vertices.push_back(m.vertex);
+    else if (m.triangle >= 0)
+      for (int k = 0; k < 3; ++k) vertices.push_back(mesh.triangles(k, m.triangle));
+  const Eigen::Vector3d front = face_front(mesh, vertices);
+  Eigen::Vector3d up = face_up(map, *q, front);
+  up = (up - up.dot(front) * front).normalized();
+  Eigen::Index tip = 0;
+  (front.transpose() * *q).maxCoeff(&tip);
+  const double above = 10.0 / map.mesh_unit_mm;
+  std::vector<std::string> candidates;
+  for (size_t i = 0; i < map.markers.size(); ++i)
+    if (up.dot(q->col(i) - q->col(tip)) >= above && !moves_in_speech(map.markers[i].name))
+      candidates.push_back(map.markers[i].name);
+  if (candidates.size() < 3) {
+    if (log)
+      log->push_back(
+          "warning: fewer than 3 markers sit on the rigid upper face (forehead, nose "
+          "bridge); the map stabilises nothing (name them with option 'stabilize')");
+    return std::vector<std::string>{};
+  }
+  auto chosen = stable_markers(take, candidates);
+  if (!chosen.ok()) return chosen.status();
+  if (log) {
+    std::string list;
+    double worst = 0;
+    for (size_t i = 0; i < chosen->markers.size(); ++i) {
+      list += (i ? ", " : "") + chosen->markers[i];
+      worst = std::max(worst, chosen->distance_change_mm[i]);
+    }
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2f", worst);
+    log->push_back("stabilize: " + list + " (on the upper face; their distances change by " + buf +
+                   " mm RMS over the take at most)");
+  }
+  return chosen->markers;
+}
+
+}  // namespace
 
 Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   if (o.landmarks.size() < 3)
@@ -112,11 +176,17 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   map.neutral_take =
       ec || rel.empty() ? std::filesystem::absolute(o.markers).string() : rel.string();
   map.neutral_frame = o.frame;
-  map.stabilize = o.stabilize;
+  const bool no_stabilize = o.stabilize.size() == 1 && o.stabilize[0] == "none";
+  if (!no_stabilize) map.stabilize = o.stabilize;
   // A little ridge keeps the solve well posed when targets overlap at the markers (visemes and
   // ARKit shapes of one rig often do); it scales with the rig (see blendshape_solve.h).
   map.solver.set_number("l2", 1e-3);
   map.file = o.out;
+  if (o.stabilize.empty()) {
+    auto chosen = choose_stable_markers(*take, mesh, map, log);
+    if (!chosen.ok()) return chosen.status();
+    map.stabilize = *chosen;
+  }
   RIGCAST_RETURN_IF_ERROR(save_correspondence_map(map, o.out));
   if (!o.preview.empty()) {
     for (const std::string& in : {o.markers, o.character, o.out})

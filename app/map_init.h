@@ -20,7 +20,8 @@ struct MapInitOptions {
   std::string neutral;  // OBJ-folder characters: the neutral shape
   std::string mesh;     // empty = the mesh with the most morph targets
   std::vector<std::pair<std::string, int>> landmarks;  // marker -> vertex, >= 3
-  std::vector<std::string> stabilize;                  // recorded in the map
+  // Recorded in the map; empty = chosen (stable_markers on the upper face), {"none"} = none.
+  std::vector<std::string> stabilize;
   std::string drop;  // regex of markers to leave out of the map (e.g. eyelids)
   std::string out;
   std::string preview;  // optional: a PNG of the map's points on the neutral face

@@ -89,7 +89,9 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->add_option("--mesh", mi->second.mesh,
                   "Mesh the markers sit on (default: most morph targets)");
   cmd->add_option("--landmark", mi->first, "MARKER=VERTEX (at least 3)")->required();
-  cmd->add_option("--stabilize", mi->second.stabilize, "Stable markers to record in the map")
+  cmd->add_option("--stabilize", mi->second.stabilize,
+                  "Stable markers to record in the map (default: chosen from the take's rigid "
+                  "upper-face markers; none: no stabilisation)")
       ->delimiter(',');
   cmd->add_option("--drop", mi->second.drop, "Leave out markers whose whole name matches");
   cmd->add_option("--out", mi->second.out, "Map to write (MAP.json)")->required();
