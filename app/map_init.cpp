@@ -8,6 +8,7 @@
 #include "rigcast/app/face_camera.h"
 #include "rigcast/app/map_preview.h"
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/retarget/rbf_warp.h"
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
@@ -75,6 +76,49 @@ Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
   return chosen->markers;
 }
 
+// The landmark residuals (target - placed, 3 x L) as a Gaussian RBF without an affine part:
+// exact at the landmarks, fading away from them.
+Expected<RbfWarp> landmark_correction(const Eigen::Matrix3Xd& placed,
+                                      const Eigen::Matrix3Xd& target) {
+  const Eigen::Index l = placed.cols();
+  double spacing = 0;
+  int pairs = 0;
+  for (Eigen::Index a = 0; a < l; ++a)
+    for (Eigen::Index b = a + 1; b < l; ++b)
+      spacing += (placed.col(a) - placed.col(b)).norm(), ++pairs;
+  RbfSettings rs;
+  rs.kernel = RbfKernel::kGaussian;
+  rs.affine = false;
+  rs.shape = pairs && spacing > 0 ? 0.5 * spacing / pairs : 1.0;
+  return rbf_fit(placed, target - placed, rs);
+}
+
+// Every snapped marker's distance to the surface in mm, largest first, and a warning for those
+// far beyond the others (over 3 mm and 3x the median): misplaced landmarks, or a marker the
+// character's face has no place for.
+void report_snaps(std::vector<std::pair<double, std::string>> snaps, double mm,
+                  std::vector<std::string>* log) {
+  if (!log || snaps.empty()) return;
+  std::sort(snaps.begin(), snaps.end(),
+            [](const auto& a, const auto& b) { return a.first > b.first; });
+  const double median = snaps[snaps.size() / 2].first * mm;
+  std::string line = "snap distances (mm):";
+  std::vector<std::string> far;
+  for (const auto& [d, name] : snaps) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, " %.1f", d * mm);
+    line += " " + name + buf;
+    if (d * mm > 3.0 && d * mm > 3.0 * median) far.push_back(name + buf);
+  }
+  log->push_back(line);
+  if (!far.empty()) {
+    std::string list;
+    for (const auto& f : far) list += (list.empty() ? "" : ",") + f;
+    log->push_back("warning: markers far from the face after the fit (mm):" + list +
+                   "; check the landmarks (map preview)");
+  }
+}
+
 }  // namespace
 
 Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
@@ -122,6 +166,13 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   }
   auto fit = similarity_fit(src, dst);
   if (!fit.ok()) return InvalidInput("option 'landmark': " + fit.status().message());
+  // The non-rigid part: what the similarity leaves at the landmarks, spread to their
+  // neighbourhood by Gaussians (half the mean distance between landmarks wide) and fading to
+  // nothing away from them, so every landmark lands on its vertex and the markers around it
+  // follow before they are drawn onto the surface.
+  const Eigen::Matrix3Xd placed = (fit->scale * fit->rotation * src).colwise() + fit->translation;
+  auto correction = landmark_correction(placed, dst);
+  if (!correction.ok()) return InvalidInput("option 'landmark': " + correction.status().message());
 
   std::regex drop;
   if (!o.drop.empty()) {
@@ -132,6 +183,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     }
   }
   double snap_sum = 0, snap_max = 0;
+  std::vector<std::pair<double, std::string>> snaps;  // (distance, marker), mesh units
   for (int m = 0; m < take->marker_count(); ++m) {
     const std::string& name = take->names[m];
     if (!o.drop.empty() && std::regex_match(name, drop)) continue;
@@ -148,10 +200,13 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     if (lm != o.landmarks.end()) {
       c.vertex = lm->second;
     } else {
-      const Eigen::Vector3d x =
+      const Eigen::Vector3d similar =
           fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, o.frame) +
           fit->translation;
-      const SurfaceHit hit = closest_surface_point(mesh, x);
+      Eigen::Matrix3Xd x = similar;
+      Eigen::Matrix3Xd corrected(3, 1);
+      rbf_apply(*correction, x, corrected);
+      const SurfaceHit hit = closest_surface_point(mesh, similar + corrected.col(0));
       if (hit.triangle < 0)
         return InvalidInput(o.character + ": mesh '" + mesh.name + "' has no triangles");
       int corner = -1;
@@ -164,12 +219,14 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
       }
       snap_sum += hit.distance * hit.distance;
       snap_max = std::max(snap_max, hit.distance);
+      snaps.emplace_back(hit.distance, name);
     }
     map.markers.push_back(c);
   }
   // Millimetres per mesh unit: the decade nearest to the fitted scale (faces differ in size,
   // units come in decades).
   map.mesh_unit_mm = std::pow(10.0, std::round(std::log10(1.0 / fit->scale)));
+  report_snaps(snaps, map.mesh_unit_mm, log);
   std::error_code ec;
   const auto map_dir = std::filesystem::absolute(o.out).parent_path();
   auto rel = std::filesystem::relative(std::filesystem::absolute(o.markers), map_dir, ec);

@@ -57,3 +57,65 @@ TEST(MapInit, NoneTurnsStabilisationOffAndNamesAreKept) {
 
 }  // namespace
 }  // namespace rigcast
+
+#include <Eigen/Geometry>
+#include <filesystem>
+
+#include "retarget/retarget_test_util.h"
+#include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
+
+namespace rigcast {
+namespace {
+
+TEST(MapInit, MarkersMovedAndScaledComeBackOntoTheirPoints) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir.file("face"));
+  test::write_sheet_face(dir.file("face"));
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const CharacterMesh& mesh = c->meshes[0];
+  // Markers on the surface (vertices and a point inside a triangle), in an actor's space: mm,
+  // rotated, scaled by 1.3 and moved.
+  std::vector<int> verts = {13, 26, 40, 53, 66, 70, 79, 91, 101, 118, 130};
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t(120, -40, 900);
+  std::vector<std::string> names;
+  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
+  names.push_back("Inside");
+  MarkerTake take = make_empty_take(names, 1);
+  take.rate_hz = 100;
+  std::vector<Eigen::Vector3d> truth;
+  for (int v : verts) truth.push_back(mesh.neutral.col(v));
+  const Eigen::Vector3i tri = mesh.triangles.col(50);
+  truth.push_back(0.2 * mesh.neutral.col(tri[0]) + 0.3 * mesh.neutral.col(tri[1]) +
+                  0.5 * mesh.neutral.col(tri[2]));
+  for (size_t i = 0; i < truth.size(); ++i)
+    take.positions.block<3, 1>(3 * i, 0) = r * (1.3 * 10.0 * truth[i]) + t;
+  update_validity(take);
+  ASSERT_TRUE(write_take(take, dir.file("actor.c3d")).ok());
+  MapInitOptions o;
+  o.markers = dir.file("actor.c3d");
+  o.character = dir.file("face");
+  o.landmarks = {{"M0", verts[0]}, {"M4", verts[4]}, {"M7", verts[7]}, {"M10", verts[10]}};
+  o.stabilize = {"none"};
+  o.out = dir.file("map.json");
+  std::vector<std::string> log;
+  Status s = map_init(o, &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  auto map = load_correspondence_map(o.out);
+  ASSERT_TRUE(map.ok());
+  auto q = surface_points(mesh, *map);
+  ASSERT_TRUE(q.ok());
+  ASSERT_EQ(q->cols(), static_cast<Eigen::Index>(truth.size()));
+  for (size_t i = 0; i < truth.size(); ++i)  // mesh units are cm here: 1 mm = 0.1
+    EXPECT_LT((q->col(i) - truth[i]).norm(), 0.1) << names[i];
+  bool reported = false;
+  for (const auto& l : log) reported = reported || l.rfind("snap distances (mm):", 0) == 0;
+  EXPECT_TRUE(reported);
+}
+
+}  // namespace
+}  // namespace rigcast
