@@ -31,6 +31,7 @@ bool moves_in_speech(std::string name) {
 // (10 mm or more above the nose tip, the map's most forward point, and not named as a part that
 // moves in speech) whose pairwise distances change least over the take.
 Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
+                                                         const std::string& file,
                                                          const CharacterMesh& mesh,
                                                          const CorrespondenceMap& map,
                                                          std::vector<std::string>* log) {
@@ -59,8 +60,15 @@ Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
           "bridge); the map stabilises nothing (name them with option 'stabilize')");
     return std::vector<std::string>{};
   }
+  if (take.frame_count() < 2) {
+    if (log)
+      log->push_back("warning: " + file +
+                     ": one frame, so no marker can be judged rigid; the map stabilises "
+                     "nothing (name stable markers with option 'stabilize')");
+    return std::vector<std::string>{};
+  }
   auto chosen = stable_markers(take, candidates);
-  if (!chosen.ok()) return chosen.status();
+  if (!chosen.ok()) return Status(chosen.status().code(), file + ": " + chosen.status().message());
   if (log) {
     std::string list;
     double worst = 0;
@@ -70,6 +78,9 @@ Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
     }
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.2f", worst);
+    if (worst > 1.0)
+      log->push_back("warning: " + file + ": the most rigid upper-face markers still change " +
+                     "their distances by " + buf + " mm RMS; check them (map preview)");
     log->push_back("stabilize: " + list + " (on the upper face; their distances change by " + buf +
                    " mm RMS over the take at most)");
   }
@@ -223,6 +234,10 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     }
     map.markers.push_back(c);
   }
+  if (map.markers.size() < 3)
+    return InvalidInput(o.markers + ": expected at least 3 markers in the map, found " +
+                        std::to_string(map.markers.size()) +
+                        " (option 'drop' or gaps in the neutral frame left the others out)");
   // Millimetres per mesh unit: the decade nearest to the fitted scale (faces differ in size,
   // units come in decades).
   map.mesh_unit_mm = std::pow(10.0, std::round(std::log10(1.0 / fit->scale)));
@@ -240,7 +255,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   map.solver.set_number("l2", 1e-3);
   map.file = o.out;
   if (o.stabilize.empty()) {
-    auto chosen = choose_stable_markers(*take, mesh, map, log);
+    auto chosen = choose_stable_markers(*take, o.markers, mesh, map, log);
     if (!chosen.ok()) return chosen.status();
     map.stabilize = *chosen;
   }

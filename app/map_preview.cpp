@@ -1,6 +1,7 @@
 #include "rigcast/app/map_preview.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "rigcast/app/face_camera.h"
 #include "rigcast/core/atomic_file.h"
@@ -38,14 +39,14 @@ Status write_map_preview(const Character& c, const CorrespondenceMap& map, const
     zb.clear();
     render_mesh(cam, vertices, mesh.triangles, MeshStyle{}, zb, view);
     render_points(cam, points, 3.0, {230, 40, 40}, view);
-    // Labels beside their points; a point the face hides (depth behind the surface) is drawn
-    // and labelled in grey, so a marker snapped to the far side shows.
+    // Labels beside their points; the label of a point the face hides (behind the surface) is
+    // grey, so a marker snapped to the far side shows.
     for (Eigen::Index i = 0; i < points.cols(); ++i) {
       const Eigen::Vector3d p = project_point(cam, points.col(i));
       if (!(p.z() > 0)) continue;
-      const int x = static_cast<int>(p.x()), y = static_cast<int>(p.y());
-      const bool seen = x >= 0 && y >= 0 && x < zb.width && y < zb.height &&
-                        p.z() <= zb.depth[static_cast<size_t>(y) * zb.width + x] * 1.002 + 0.5;
+      if (!(p.x() >= 0 && p.y() >= 0 && p.x() < zb.width && p.y() < zb.height)) continue;
+      const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
+      const bool seen = p.z() <= zb.depth[static_cast<size_t>(y) * zb.width + x] * 1.002 + 0.5;
       draw_text(view, x + 5, y - 3, map.markers[i].name,
                 seen ? Rgb{255, 240, 120} : Rgb{130, 130, 130}, 1);
     }

@@ -1,5 +1,6 @@
 #include "rigcast/app/retarget_command.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -99,7 +100,15 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
                                           o.preview_dir.empty() ? nullptr : &warped));
     std::string sheet;
     if (!o.preview_dir.empty()) {
-      sheet = (std::filesystem::path(o.preview_dir) / (name + ".png")).string();
+      // Two takes with one stem make two clips of one name: number the later sheets.
+      std::string stem_name = name;
+      for (int k = 2;
+           std::find(previews.begin(), previews.end(),
+                     (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string()) !=
+           previews.end();
+           ++k)
+        stem_name = name + "_" + std::to_string(k);
+      sheet = (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string();
       for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, sheet));
       auto p = write_retarget_preview(*rig, clip, warped, sheet);
       if (!p.ok()) return p.status();

@@ -86,27 +86,30 @@ Expected<PreviewReport> write_retarget_preview(const RetargetRig& rig, const Ani
   const CharacterMesh& mesh = c.meshes[mesh_index];
   const Eigen::Matrix3Xd& q0 = rig.binding.points;  // neutral points, mesh space
   const Eigen::Index n = q0.cols(), t = targets.cols();
-  if (targets.rows() != 3 * n || t == 0 || o.view_width < 16 || o.view_height < 16)
-    return InvalidInput(path + ": preview: expected 3N x T warped markers and views >= 16 px");
+  if (targets.rows() != 3 * n || t == 0 || t != clip.frames || o.view_width < 16 ||
+      o.view_height < 16)
+    return InvalidInput(path + ": preview: expected 3N x T warped markers for the clip's " +
+                        std::to_string(clip.frames) + " frames and views >= 16 px");
 
   // Per frame: how far the markers are from neutral, and how far the posed face's points are
   // from the markers (mm).
   const PointStencil stencil = point_stencil(mesh, map);
   Eigen::VectorXd displacement(t), fit(t);
   for (Eigen::Index f = 0; f < t; ++f) {
-    const Eigen::Matrix3Xd posed = stencil_points(
-        stencil, posed_vertices(c, mesh_index, clip, static_cast<int>(f), &stencil.vertices));
+    const Eigen::Matrix3Xd posed =
+        stencil_points(stencil, posed_vertices(c, mesh_index, clip, static_cast<int>(f),
+                                               &stencil.vertices, &stencil.vertices));
     double sd = 0, se = 0;
-    int nd = 0;
+    int nd = 0, ne = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const Eigen::Vector3d y = targets.block<3, 1>(3 * i, f);
       if (!y.allFinite()) continue;
       sd += (y - q0.col(i)).squaredNorm();
-      if (posed.col(i).allFinite()) se += (y - posed.col(i)).squaredNorm();
+      if (posed.col(i).allFinite()) se += (y - posed.col(i)).squaredNorm(), ++ne;
       ++nd;
     }
     displacement[f] = nd ? std::sqrt(sd / nd) * map.mesh_unit_mm : NAN;
-    fit[f] = nd ? std::sqrt(se / nd) * map.mesh_unit_mm : NAN;
+    fit[f] = ne ? std::sqrt(se / ne) * map.mesh_unit_mm : NAN;
   }
   PreviewReport rep;
   rep.frames = preview_frames(displacement, fit, o.frames);
@@ -129,7 +132,8 @@ Expected<PreviewReport> write_retarget_preview(const RetargetRig& rig, const Ani
   MeshStyle style;
   for (size_t k = 0; k < rep.frames.size(); ++k) {
     const PreviewFrame& pf = rep.frames[k];
-    const Eigen::Matrix3Xd posed = posed_vertices(c, mesh_index, clip, pf.frame) * mm;
+    const Eigen::Matrix3Xd posed =
+        posed_vertices(c, mesh_index, clip, pf.frame, nullptr, &stencil.vertices) * mm;
     Eigen::Matrix3Xd markers(3, n);
     for (Eigen::Index i = 0; i < n; ++i) markers.col(i) = targets.block<3, 1>(3 * i, pf.frame) * mm;
     std::vector<int> idx = stencil.vertices;

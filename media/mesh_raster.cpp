@@ -108,7 +108,8 @@ int64_t render_mesh(const Camera& cam, const Eigen::Matrix3Xd& vertices,
     if ((t.array() < 0).any() || (t.array() >= nv).any()) continue;
     const Eigen::Vector3d a = proj.col(t[0]), b = proj.col(t[1]), c = proj.col(t[2]);
     if (!(a.z() > 0 && b.z() > 0 && c.z() > 0)) continue;  // behind the camera, or NaN
-    // Screen-space area: > 0 for a counter-clockwise triangle on screen (v points down).
+    // Screen-space area with v pointing down: < 0 for a triangle that winds counter-clockwise
+    // as seen (a glTF front face), > 0 for a back face.
     const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
     if (area == 0) continue;
     if (style.cull_back_faces && area > 0) continue;  // glTF front faces wind CCW seen from front
@@ -119,14 +120,18 @@ int64_t render_mesh(const Camera& cam, const Eigen::Matrix3Xd& vertices,
     const Eigen::Vector3d to_eye = (cam.eye - centre).normalized();
     const double nn = n.norm();
     const double lambert = nn > 0 ? std::abs(n.dot(to_eye)) / nn : 0.0;
-    const double k = style.ambient + (1.0 - style.ambient) * lambert;
+    const double k = std::clamp(style.ambient + (1.0 - style.ambient) * lambert, 0.0, 1.0);
     const Rgb col = {static_cast<uint8_t>(std::lround(style.colour[0] * k)),
                      static_cast<uint8_t>(std::lround(style.colour[1] * k)),
                      static_cast<uint8_t>(std::lround(style.colour[2] * k))};
-    const int xa = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-    const int xb = std::min(w - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-    const int ya = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int yb = std::min(h - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    // Clamped in double before the casts: a vertex just in front of the camera projects far out.
+    auto span = [](double lo, double hi, int size, int& first, int& last) {
+      first = static_cast<int>(std::clamp(std::floor(lo), 0.0, static_cast<double>(size)));
+      last = static_cast<int>(std::clamp(std::ceil(hi), -1.0, static_cast<double>(size - 1)));
+    };
+    int xa, xb, ya, yb;
+    span(std::min({a.x(), b.x(), c.x()}), std::max({a.x(), b.x(), c.x()}), w, xa, xb);
+    span(std::min({a.y(), b.y(), c.y()}), std::max({a.y(), b.y(), c.y()}), h, ya, yb);
     const double inv = 1.0 / area;
     for (int y = ya; y <= yb; ++y)
       for (int x = xa; x <= xb; ++x) {
@@ -154,12 +159,13 @@ void render_points(const Camera& cam, const Eigen::Matrix3Xd& points, double r, 
     if (!points.col(i).allFinite()) continue;
     const Eigen::Vector3d q = project_point(cam, points.col(i));
     if (!(q.z() > 0)) continue;
-    const int xa = static_cast<int>(std::floor(q.x() - r)),
-              xb = static_cast<int>(std::ceil(q.x() + r));
-    const int ya = static_cast<int>(std::floor(q.y() - r)),
-              yb = static_cast<int>(std::ceil(q.y() + r));
-    for (int y = std::max(0, ya); y <= std::min(cam.height - 1, yb); ++y)
-      for (int x = std::max(0, xa); x <= std::min(cam.width - 1, xb); ++x) {
+    if (!(q.x() > -r && q.y() > -r && q.x() < cam.width + r && q.y() < cam.height + r)) continue;
+    const int xa = std::max(0, static_cast<int>(std::floor(q.x() - r)));
+    const int xb = std::min(cam.width - 1, static_cast<int>(std::ceil(q.x() + r)));
+    const int ya = std::max(0, static_cast<int>(std::floor(q.y() - r)));
+    const int yb = std::min(cam.height - 1, static_cast<int>(std::ceil(q.y() + r)));
+    for (int y = ya; y <= yb; ++y)
+      for (int x = xa; x <= xb; ++x) {
         const double dx = x + 0.5 - q.x(), dy = y + 0.5 - q.y();
         if (dx * dx + dy * dy <= r * r) put(img, x0 + x, y, colour);
       }

@@ -36,7 +36,8 @@ struct MeshStyle {
 // Draws triangles (3 x F vertex indices into `vertices`, 3 x V, scene units) seen by `camera`
 // into `image` at horizontal offset x0, nearer surfaces over farther ones through `depth` (the
 // camera's width x height). A triangle with a vertex behind the camera, an index out of range or
-// a non-finite vertex is skipped. Returns the number of pixels written.
+// a non-finite vertex is skipped. Returns the number of pixel writes that passed the depth test
+// (a pixel drawn over counts again).
 int64_t render_mesh(const Camera& camera, const Eigen::Matrix3Xd& vertices,
                     const Eigen::Matrix3Xi& triangles, const MeshStyle& style, DepthBuffer& depth,
                     Image& image, int x0 = 0);

@@ -105,7 +105,7 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                                    CorrespondenceMap map, const std::string& solver_type,
                                    const StabilizeSettings* head_space) {
   RetargetRig rig;
-  rig.head_space = head_space != nullptr;
+  rig.head_space = head_space && !head_space->stable_markers.empty();
   rig.character = std::move(character);
   rig.map = std::make_shared<const CorrespondenceMap>(std::move(map));
   const CorrespondenceMap& m = *rig.map;

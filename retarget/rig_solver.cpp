@@ -35,6 +35,16 @@ const std::vector<RigSolverEntry>& rig_solver_registry() { return registry(); }
 Status add_rig_solver(RigSolverEntry entry) {
   if (entry.type.empty() || !entry.make)
     return InvalidInput("solver: expected a type and a factory");
+  for (size_t i = 0; i < entry.settings.size(); ++i) {
+    const std::string& n = entry.settings[i].name;
+    if (n.empty() || n == "type")
+      return InvalidInput("solver type '" + entry.type + "': setting '" + n +
+                          "': expected a name other than '' and 'type'");
+    for (size_t j = 0; j < i; ++j)
+      if (entry.settings[j].name == n)
+        return InvalidInput("solver type '" + entry.type + "': setting '" + n +
+                            "': expected each name once, found it twice");
+  }
   for (const RigSolverEntry& e : registry()) {
     if (e.type == entry.type)
       return InvalidInput("solver type '" + entry.type +

@@ -48,7 +48,7 @@ struct SettingSpec {
 };
 
 // Setting values by name. A map holds every declared setting: what its file gave, the declared
-// default for the rest (0 for numbers, empty for the others).
+// default for the rest (SettingSpec::default_number for numbers, empty for the others).
 class SolverSettings {
  public:
   double number(const std::string& name) const;  // 0 when not held

@@ -53,7 +53,8 @@ std::vector<Eigen::Matrix4d> posed_world(const Character& c, const AnimationClip
 }  // namespace
 
 Eigen::Matrix3Xd posed_vertices(const Character& c, int mesh_index, const AnimationClip& clip,
-                                int frame, const std::vector<int>* subset) {
+                                int frame, const std::vector<int>* subset,
+                                const std::vector<int>* weighed) {
   if (mesh_index < 0 || mesh_index >= static_cast<int>(c.meshes.size())) return {};
   const CharacterMesh& mesh = c.meshes[mesh_index];
   frame = std::clamp(frame, 0, std::max(0, clip.frames - 1));
@@ -107,14 +108,20 @@ Eigen::Matrix3Xd posed_vertices(const Character& c, int mesh_index, const Animat
     return node >= 0 && node < static_cast<int>(world.size()) ? Eigen::Matrix4d(world[node] * ibm)
                                                               : ibm;
   };
-  // The rest transform of the joint with the most weight on the mesh: skinned positions go back
-  // into mesh space through its inverse.
+  // The rest transform of the joint with the most weight on `weighed`: skinned positions go
+  // back into mesh space through its inverse.
   std::vector<double> total(sk.joints.size(), 0.0);
-  for (Eigen::Index v = 0; v < nv; ++v)
+  auto weigh = [&](Eigen::Index v) {
+    if (v < 0 || v >= nv) return;
     for (int k = 0; k < 4; ++k) {
       const int j = mesh.joints(k, v);
       if (j >= 0 && j < static_cast<int>(total.size())) total[j] += mesh.weights(k, v);
     }
+  };
+  if (weighed)
+    for (int v : *weighed) weigh(v);
+  else
+    for (Eigen::Index v = 0; v < nv; ++v) weigh(v);
   const int main =
       total.empty()
           ? -1

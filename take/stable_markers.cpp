@@ -41,7 +41,8 @@ Expected<StableMarkerChoice> stable_markers(const MarkerTake& take,
       double sq = 0;
       for (int f = 0; f < take.frame_count(); ++f)
         if (seen(f)) sq += (distance(f) - mean) * (distance(f) - mean);
-      const double v = n > 1 ? std::sqrt(sq / n) : inf;
+      // A pair seen in few frames would look rigid for want of evidence.
+      const double v = n > 1 && 2 * n >= take.frame_count() ? std::sqrt(sq / n) : inf;
       change[a * c + b] = change[b * c + a] = v;
     }
   // The most rigid triple: the smallest sum of its three pairs.
