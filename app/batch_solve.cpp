@@ -80,16 +80,16 @@ Status check_finite(const MarkerTake& take, const std::string& what) {
   return Status::Ok();
 }
 
-// Loads the bases and characters the items `todo` need, each once, and binds every character
+// Loads the bases and characters the items `to_solve` need, each once, and binds every character
 // once per head space its lines need, in parallel over characters.
-void bind_characters(BatchRun& run, const std::vector<int>& todo, Bases& bases,
+void bind_characters(BatchRun& run, const std::vector<int>& to_solve, Bases& bases,
                      tbb::task_arena& arena) {
   const BatchManifest& m = *run.manifest;
   const BatchPlan& plan = *run.plan;
   std::vector<CharacterData>& chars = run.chars;
   // Bases, characters and rigs needed by the pending items: once each.
   std::vector<std::set<std::string>> spaces(m.characters.size());
-  for (int i : todo) {
+  for (int i : to_solve) {
     const BatchLine& l = m.lines[plan.items[i].line];
     if (!l.basis.empty() && !bases.count(l.basis)) bases.emplace(l.basis, load_basis(l.basis));
     spaces[plan.items[i].character].insert(l.basis);
@@ -142,14 +142,14 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
   std::vector<CharacterData>& chars = run.chars;
   std::vector<BatchItemReport>& items = run.items;
   const int jobs = run.jobs;
-  std::vector<int> todo;  // items to solve, in plan order
+  std::vector<int> to_solve;  // items to solve, in plan order
   for (int oi : pending)
-    todo.insert(todo.end(), plan.outputs[oi].items.begin(), plan.outputs[oi].items.end());
-  std::sort(todo.begin(), todo.end());
+    to_solve.insert(to_solve.end(), plan.outputs[oi].items.begin(), plan.outputs[oi].items.end());
+  std::sort(to_solve.begin(), to_solve.end());
 
   Bases bases;
   tbb::task_arena arena(jobs);
-  bind_characters(run, todo, bases, arena);
+  bind_characters(run, to_solve, bases, arena);
 
   run.prepare_seconds = std::chrono::duration<double>(Clock::now() - run.start).count();
   // Solve items in plan order; the thread finishing an output's last item writes it.
@@ -158,7 +158,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
   for (int oi : pending) remaining[oi] = static_cast<int>(plan.outputs[oi].items.size());
   std::atomic<size_t> next{0};
   std::atomic<int> written{0};
-  Progress progress(o.progress, static_cast<int>(todo.size()));
+  Progress progress(o.progress, static_cast<int>(to_solve.size()));
 
   auto solve = [&](int i, AnimationClip& clip, ClipReport& rep) -> Status {
     const BatchPlanItem& it = plan.items[i];
@@ -238,8 +238,8 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
     tbb::task_group g;
     for (int w = 0; w < jobs; ++w)
       g.run([&] {
-        for (size_t k; (k = next++) < todo.size();) {
-          const int i = todo[k];
+        for (size_t k; (k = next++) < to_solve.size();) {
+          const int i = to_solve[k];
           const auto ts = Clock::now();
           ClipReport rep;
           // Isolated: a thread waiting inside an item's own parallel loops (stabilisation) must

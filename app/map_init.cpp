@@ -37,13 +37,7 @@ Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
                                                          std::vector<std::string>* log) {
   auto q = surface_points(mesh, map);
   if (!q.ok()) return q.status();
-  std::vector<int> vertices;
-  for (const MarkerCorrespondence& m : map.markers)
-    if (m.vertex >= 0)
-      vertices.push_back(m.vertex);
-    else if (m.triangle >= 0)
-      for (int k = 0; k < 3; ++k) vertices.push_back(mesh.triangles(k, m.triangle));
-  const Eigen::Vector3d front = face_front(mesh, vertices);
+  const Eigen::Vector3d front = face_front(mesh, point_stencil(mesh, map).vertices);
   Eigen::Vector3d up = face_up(map, *q, front);
   up = (up - up.dot(front) * front).normalized();
   Eigen::Index tip = 0;

@@ -94,11 +94,11 @@ Expected<PreviewReport> write_retarget_preview(const RetargetRig& rig, const Ani
   // Per frame: how far the markers are from neutral, and how far the posed face's points are
   // from the markers (mm).
   const PointStencil stencil = point_stencil(mesh, map);
+  const ClipPoser poser(c, mesh_index, &stencil.vertices);
   Eigen::VectorXd displacement(t), fit(t);
   for (Eigen::Index f = 0; f < t; ++f) {
     const Eigen::Matrix3Xd posed =
-        stencil_points(stencil, posed_vertices(c, mesh_index, clip, static_cast<int>(f),
-                                               &stencil.vertices, &stencil.vertices));
+        stencil_points(stencil, poser.pose(clip, static_cast<int>(f), &stencil.vertices));
     double sd = 0, se = 0;
     int nd = 0, ne = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -132,14 +132,10 @@ Expected<PreviewReport> write_retarget_preview(const RetargetRig& rig, const Ani
   MeshStyle style;
   for (size_t k = 0; k < rep.frames.size(); ++k) {
     const PreviewFrame& pf = rep.frames[k];
-    const Eigen::Matrix3Xd posed =
-        posed_vertices(c, mesh_index, clip, pf.frame, nullptr, &stencil.vertices) * mm;
+    const Eigen::Matrix3Xd posed = poser.pose(clip, pf.frame) * mm;
     Eigen::Matrix3Xd markers(3, n);
     for (Eigen::Index i = 0; i < n; ++i) markers.col(i) = targets.block<3, 1>(3 * i, pf.frame) * mm;
-    std::vector<int> idx = stencil.vertices;
-    Eigen::Matrix3Xd sub(3, idx.size());
-    for (size_t s = 0; s < idx.size(); ++s) sub.col(s) = posed.col(idx[s]);
-    const Eigen::Matrix3Xd points = stencil_points(stencil, sub);
+    const Eigen::Matrix3Xd points = stencil_points(stencil, posed(Eigen::all, stencil.vertices));
     const int cx = kGap + static_cast<int>(k % cols) * (cell_w + kGap);
     const int cy = kGap + static_cast<int>(k / cols) * (cell_h + kGap);
     draw_text(sheet, cx + 4, cy + 5, frame_label(pf, fit[pf.frame]), {235, 235, 235}, 2);

@@ -52,33 +52,73 @@ std::vector<Eigen::Matrix4d> posed_world(const Character& c, const AnimationClip
 
 }  // namespace
 
-Eigen::Matrix3Xd posed_vertices(const Character& c, int mesh_index, const AnimationClip& clip,
-                                int frame, const std::vector<int>* subset,
-                                const std::vector<int>* weighed) {
-  if (mesh_index < 0 || mesh_index >= static_cast<int>(c.meshes.size())) return {};
-  const CharacterMesh& mesh = c.meshes[mesh_index];
+ClipPoser::ClipPoser(const Character& c, int mesh, const std::vector<int>* weighed)
+    : c_(c), mesh_(mesh) {
+  if (mesh < 0 || mesh >= static_cast<int>(c.meshes.size())) {
+    mesh_ = -1;
+    return;
+  }
+  const CharacterMesh& m = c.meshes[mesh];
+  for (int n : m.nodes)
+    if (n >= 0 && n < static_cast<int>(c.nodes.size()) && c.nodes[n].skin >= 0)
+      skin_ = c.nodes[n].skin;
+  if (skin_ < 0 || m.joints.cols() != m.neutral.cols()) {
+    skin_ = -1;
+    return;
+  }
+  // The rest transform of the joint with the most weight on `weighed`: skinned positions go
+  // back into mesh space through its inverse.
+  const CharacterSkin& sk = c.skins[skin_];
+  std::vector<double> total(sk.joints.size(), 0.0);
+  auto weigh = [&](Eigen::Index v) {
+    if (v < 0 || v >= m.neutral.cols()) return;
+    for (int k = 0; k < 4; ++k) {
+      const int j = m.joints(k, v);
+      if (j >= 0 && j < static_cast<int>(total.size())) total[j] += m.weights(k, v);
+    }
+  };
+  if (weighed)
+    for (int v : *weighed) weigh(v);
+  else
+    for (Eigen::Index v = 0; v < m.neutral.cols(); ++v) weigh(v);
+  const int main =
+      total.empty()
+          ? -1
+          : static_cast<int>(std::max_element(total.begin(), total.end()) - total.begin());
+  back_ = joint_matrix(posed_world(c, AnimationClip{}, 0), main).inverse();
+}
+
+Eigen::Matrix4d ClipPoser::joint_matrix(const std::vector<Eigen::Matrix4d>& world, int j) const {
+  const CharacterSkin& sk = c_.skins[skin_];
+  if (j < 0 || j >= static_cast<int>(sk.joints.size())) return Eigen::Matrix4d::Identity();
+  const int node = sk.joints[j];
+  const Eigen::Matrix4d ibm = j < static_cast<int>(sk.inverse_bind.size())
+                                  ? sk.inverse_bind[j]
+                                  : Eigen::Matrix4d::Identity();
+  return node >= 0 && node < static_cast<int>(world.size()) ? Eigen::Matrix4d(world[node] * ibm)
+                                                            : ibm;
+}
+
+Eigen::Matrix3Xd ClipPoser::pose(const AnimationClip& clip, int frame,
+                                 const std::vector<int>* subset) const {
+  if (mesh_ < 0) return {};
+  const CharacterMesh& mesh = c_.meshes[mesh_];
   frame = std::clamp(frame, 0, std::max(0, clip.frames - 1));
   const Eigen::Index nv = mesh.neutral.cols();
-  std::vector<int> all;
-  if (!subset) {
-    all.resize(nv);
-    for (Eigen::Index i = 0; i < nv; ++i) all[i] = static_cast<int>(i);
-  }
-  const std::vector<int>& idx = subset ? *subset : all;
-  Eigen::Matrix3Xd out(3, idx.size());
+  const Eigen::Index count = subset ? static_cast<Eigen::Index>(subset->size()) : nv;
+  auto vertex = [&](Eigen::Index k) { return subset ? (*subset)[k] : static_cast<int>(k); };
+  Eigen::Matrix3Xd out(3, count);
   // Morph weights: the clip's channel on a node that instantiates this mesh.
-  const Eigen::VectorXd* weights = nullptr;
-  Eigen::VectorXd w;
+  const WeightChannel* weights = nullptr;
   for (const WeightChannel& ch : clip.weights)
     if (std::find(mesh.nodes.begin(), mesh.nodes.end(), ch.node) != mesh.nodes.end() &&
         frame < ch.values.cols() &&
         ch.values.rows() == static_cast<Eigen::Index>(mesh.targets.size())) {
-      w = ch.values.col(frame);
-      weights = &w;
+      weights = &ch;
       break;
     }
-  for (size_t k = 0; k < idx.size(); ++k) {
-    const int v = idx[k];
+  for (Eigen::Index k = 0; k < count; ++k) {
+    const int v = vertex(k);
     if (v < 0 || v >= nv) {
       out.col(k).setConstant(NAN);
       continue;
@@ -86,52 +126,18 @@ Eigen::Matrix3Xd posed_vertices(const Character& c, int mesh_index, const Animat
     Eigen::Vector3d p = mesh.neutral.col(v);
     if (weights)
       for (size_t j = 0; j < mesh.targets.size(); ++j)
-        if ((*weights)[j] != 0) p += (*weights)[j] * mesh.targets[j].deltas.col(v);
+        if (const double wj = weights->values(j, frame); wj != 0)
+          p += wj * mesh.targets[j].deltas.col(v);
     out.col(k) = p;
   }
   // Skinning, when the mesh has a skin and the clip moves nodes.
-  int skin = -1;
-  for (int n : mesh.nodes)
-    if (n >= 0 && n < static_cast<int>(c.nodes.size()) && c.nodes[n].skin >= 0)
-      skin = c.nodes[n].skin;
-  if (skin < 0 || mesh.joints.cols() != nv || (clip.rotations.empty() && clip.translations.empty()))
-    return out;
-  const CharacterSkin& sk = c.skins[skin];
-  const std::vector<Eigen::Matrix4d> pose = posed_world(c, AnimationClip{}, 0);  // rest
-  const std::vector<Eigen::Matrix4d> now = posed_world(c, clip, frame);
-  auto joint_matrix = [&](const std::vector<Eigen::Matrix4d>& world, int j) -> Eigen::Matrix4d {
-    if (j < 0 || j >= static_cast<int>(sk.joints.size())) return Eigen::Matrix4d::Identity();
-    const int node = sk.joints[j];
-    const Eigen::Matrix4d ibm = j < static_cast<int>(sk.inverse_bind.size())
-                                    ? sk.inverse_bind[j]
-                                    : Eigen::Matrix4d::Identity();
-    return node >= 0 && node < static_cast<int>(world.size()) ? Eigen::Matrix4d(world[node] * ibm)
-                                                              : ibm;
-  };
-  // The rest transform of the joint with the most weight on `weighed`: skinned positions go
-  // back into mesh space through its inverse.
-  std::vector<double> total(sk.joints.size(), 0.0);
-  auto weigh = [&](Eigen::Index v) {
-    if (v < 0 || v >= nv) return;
-    for (int k = 0; k < 4; ++k) {
-      const int j = mesh.joints(k, v);
-      if (j >= 0 && j < static_cast<int>(total.size())) total[j] += mesh.weights(k, v);
-    }
-  };
-  if (weighed)
-    for (int v : *weighed) weigh(v);
-  else
-    for (Eigen::Index v = 0; v < nv; ++v) weigh(v);
-  const int main =
-      total.empty()
-          ? -1
-          : static_cast<int>(std::max_element(total.begin(), total.end()) - total.begin());
-  const Eigen::Matrix4d back = joint_matrix(pose, main).inverse();
-  std::vector<Eigen::Matrix4d> skinning(sk.joints.size());
-  for (size_t j = 0; j < sk.joints.size(); ++j)
-    skinning[j] = back * joint_matrix(now, static_cast<int>(j));
-  for (size_t k = 0; k < idx.size(); ++k) {
-    const int v = idx[k];
+  if (skin_ < 0 || (clip.rotations.empty() && clip.translations.empty())) return out;
+  const std::vector<Eigen::Matrix4d> now = posed_world(c_, clip, frame);
+  const size_t joints = c_.skins[skin_].joints.size();
+  std::vector<Eigen::Matrix4d> skinning(joints);
+  for (size_t j = 0; j < joints; ++j) skinning[j] = back_ * joint_matrix(now, static_cast<int>(j));
+  for (Eigen::Index k = 0; k < count; ++k) {
+    const int v = vertex(k);
     if (v < 0 || v >= nv) continue;
     const Eigen::Vector4d p(out(0, k), out(1, k), out(2, k), 1.0);
     Eigen::Vector4d q = Eigen::Vector4d::Zero();
