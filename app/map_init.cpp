@@ -253,13 +253,19 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     if (!chosen.ok()) return chosen.status();
     map.stabilize = *chosen;
   }
-  RIGCAST_RETURN_IF_ERROR(save_correspondence_map(map, o.out));
+  // The preview first: should either file fail, neither is left.
   if (!o.preview.empty()) {
     for (const std::string& in : {o.markers, o.character, o.out})
       RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.preview));
     RIGCAST_RETURN_IF_ERROR(write_map_preview(*character, map, o.preview));
-    if (log) log->push_back(o.preview + ": the map's points on the neutral face");
   }
+  if (Status s = save_correspondence_map(map, o.out); !s.ok()) {
+    std::error_code ec;
+    if (!o.preview.empty()) std::filesystem::remove(o.preview, ec);
+    return s;
+  }
+  if (log && !o.preview.empty())
+    log->push_back(o.preview + ": the map's points on the neutral face");
   if (log) {
     char buf[256];
     std::snprintf(buf, sizeof buf,

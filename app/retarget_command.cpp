@@ -84,14 +84,10 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
                           basis ? &basis->stabilization : nullptr);
   if (!rig.ok()) return rig.status();
 
-  if (!o.preview_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(o.preview_dir, ec);
-    if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
-  }
   std::vector<AnimationClip> clips;
   std::vector<ClipReport> reports;
-  std::vector<std::string> previews;  // per clip, the sheet's path (empty without previews)
+  std::vector<std::string> previews;          // per clip, the sheet's path (empty without previews)
+  std::vector<Eigen::MatrixXd> warped_clips;  // with previews: what each clip's solve fitted
   auto run = [&](MarkerTake take, const std::string& name) -> Status {
     AnimationClip clip;
     ClipReport report;
@@ -110,16 +106,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
         stem_name = name + "_" + std::to_string(k);
       sheet = (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string();
       for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, sheet));
-      auto p = write_retarget_preview(*rig, clip, warped, sheet);
-      if (!p.ok()) return p.status();
-      if (log) {
-        std::string frames;
-        for (const PreviewFrame& f : p->frames)
-          frames += (frames.empty() ? "" : ", ") + std::to_string(f.frame) +
-                    (f.label.empty() ? "" : " (" + f.label + ")");
-        log->push_back(sheet + ": " + std::to_string(p->width) + " x " + std::to_string(p->height) +
-                       " contact sheet, frames " + frames);
-      }
+      warped_clips.push_back(std::move(warped));
     }
     if (log && report.head_motion_mm > 2.0) {
       char buf[64];
@@ -152,7 +139,27 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     if (Status s = run(std::move(*take), stem(path)); !s.ok())
       return InvalidInput(path + ": " + s.message());
   }
+  // The preview folder once every clip is solved, before anything is written: a failed run
+  // leaves neither the folder nor the animation; the sheets follow the animation.
+  if (!o.preview_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.preview_dir, ec);
+    if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
+  }
   RIGCAST_RETURN_IF_ERROR(write_animated_gltf(*rig->character, clips, o.out));
+  for (size_t i = 0; i < warped_clips.size(); ++i) {
+    auto p = write_retarget_preview(*rig, clips[i], warped_clips[i], previews[i]);
+    if (!p.ok()) return p.status();
+    warped_clips[i] = Eigen::MatrixXd();
+    if (log) {
+      std::string frames;
+      for (const PreviewFrame& f : p->frames)
+        frames += (frames.empty() ? "" : ", ") + std::to_string(f.frame) +
+                  (f.label.empty() ? "" : " (" + f.label + ")");
+      log->push_back(previews[i] + ": " + std::to_string(p->width) + " x " +
+                     std::to_string(p->height) + " contact sheet, frames " + frames);
+    }
+  }
   nlohmann::json rep;
   rep["character"] = o.character;
   rep["map"] = o.map;

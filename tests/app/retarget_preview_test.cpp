@@ -104,6 +104,19 @@ TEST(RetargetPreview, TheSheetShowsTheTakesWidestOpening) {
   for (int y = 40; y < 320; ++y)
     for (int x = 10; x < 400; ++x) lit += png->pixel(x, y)[0] > 60;
   EXPECT_GT(lit, 400 * 280 / 10);
+  // A run that fails on a later take writes no sheet and no preview folder.
+  o.takes = {dir.file("jaw.c3d"), dir.file("missing.c3d")};
+  o.preview_dir = dir.file("failed_sheets");
+  o.out = dir.file("failed.glb");
+  o.report.clear();
+  EXPECT_FALSE(retarget(o, nullptr).ok());
+  EXPECT_FALSE(std::filesystem::exists(o.preview_dir));
+  EXPECT_FALSE(std::filesystem::exists(o.out));
+  // A preview "folder" that is a file is refused before the animation is written.
+  o.takes = {dir.file("jaw.c3d")};
+  o.preview_dir = dir.file("map.json");
+  EXPECT_FALSE(retarget(o, nullptr).ok());
+  EXPECT_FALSE(std::filesystem::exists(o.out));
   // The report's page links the sheet.
   std::ifstream html(dir.file("r.html"));
   std::stringstream ss;
