@@ -124,6 +124,23 @@ void report_snaps(std::vector<std::pair<double, std::string>> snaps, double mm,
   }
 }
 
+// The map and, when asked, its preview. The preview first: should either file fail, neither
+// is left.
+Status write_map_outputs(const MapInitOptions& o, const Character& character,
+                         const CorrespondenceMap& map) {
+  if (!o.preview.empty()) {
+    for (const std::string& in : {o.markers, o.character, o.out})
+      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.preview));
+    RIGCAST_RETURN_IF_ERROR(write_map_preview(character, map, o.preview));
+  }
+  if (Status s = save_correspondence_map(map, o.out); !s.ok()) {
+    std::error_code ec;
+    if (!o.preview.empty()) std::filesystem::remove(o.preview, ec);
+    return s;
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
@@ -253,17 +270,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     if (!chosen.ok()) return chosen.status();
     map.stabilize = *chosen;
   }
-  // The preview first: should either file fail, neither is left.
-  if (!o.preview.empty()) {
-    for (const std::string& in : {o.markers, o.character, o.out})
-      RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.preview));
-    RIGCAST_RETURN_IF_ERROR(write_map_preview(*character, map, o.preview));
-  }
-  if (Status s = save_correspondence_map(map, o.out); !s.ok()) {
-    std::error_code ec;
-    if (!o.preview.empty()) std::filesystem::remove(o.preview, ec);
-    return s;
-  }
+  RIGCAST_RETURN_IF_ERROR(write_map_outputs(o, *character, map));
   if (log && !o.preview.empty())
     log->push_back(o.preview + ": the map's points on the neutral face");
   if (log) {
