@@ -177,15 +177,18 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
   run.plan = &plan;
   for (int i = 0; i < static_cast<int>(plan.outputs.size()); ++i)
     if (batch_shard_owns(i, o.shard, o.shards)) run.owned.push_back(i);
-  RIGCAST_RETURN_IF_ERROR(prepare_batch_outputs(run));
-
   std::vector<BatchItemReport>& items = run.items;
   items.resize(plan.items.size());
   for (size_t i = 0; i < plan.items.size(); ++i) {
     items[i].line = m.lines[plan.items[i].line].name;
     items[i].character = m.characters[plan.items[i].character].name;
     items[i].output = plan.outputs[plan.items[i].output].path;
+    if (!o.preview.empty())
+      items[i].preview =
+          (std::filesystem::path(o.preview) / items[i].character / (items[i].line + ".png"))
+              .string();
   }
+  RIGCAST_RETURN_IF_ERROR(prepare_batch_outputs(run));
 
   // Maps are read up front: cheap, and the resume check needs their neutral takes.
   std::vector<CharacterData>& chars = run.chars;

@@ -41,16 +41,20 @@ namespace rigcast {
 
 struct BatchOptions {
   std::string manifest;
-  int jobs = 0;                   // threads; 0 = all cores
-  int shard = 1, shards = 1;      // this run does shard `shard` of `shards` (1-based)
-  bool force = false;             // redo outputs that are up to date
-  std::string report;             // report JSON (+ .html beside); default: in the output folder
+  int jobs = 0;               // threads; 0 = all cores
+  int shard = 1, shards = 1;  // this run does shard `shard` of `shards` (1-based)
+  bool force = false;         // redo outputs that are up to date
+  std::string report;         // report JSON (+ .html beside); default: in the output folder
+  // Optional: a contact sheet per item, <preview>/<character>/<line>.png (retarget_preview.h),
+  // shown in the HTML report. With it, an output is up to date only when its sheets are too.
+  std::string preview;
   std::FILE* progress = nullptr;  // progress bar (TTY) or a line every few seconds; null = none
 };
 
 struct BatchItemReport {
   std::string line, character, output;
-  std::string status;  // "done", "skipped" (up to date), "failed"
+  std::string preview;  // the item's contact sheet (empty without --preview)
+  std::string status;   // "done", "skipped" (up to date), "failed"
   std::string error;
   int frames = 0;
   double fit_rmse_mm = 0, max_error_mm = 0, jitter = 0;

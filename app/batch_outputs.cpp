@@ -61,7 +61,12 @@ Status prepare_batch_outputs(BatchRun& run) {
       return InvalidInput(out + ": output would overwrite an input of the batch");
     return Status::Ok();
   };
-  for (int i : owned) RIGCAST_RETURN_IF_ERROR(overwrites_input(plan.outputs[i].path));
+  for (int i : owned) {
+    RIGCAST_RETURN_IF_ERROR(overwrites_input(plan.outputs[i].path));
+    for (int k : plan.outputs[i].items)
+      if (!run.items[k].preview.empty())
+        RIGCAST_RETURN_IF_ERROR(overwrites_input(run.items[k].preview));
+  }
 
   std::string& report = run.report;
   report = o.report;
@@ -84,6 +89,13 @@ Status prepare_batch_outputs(BatchRun& run) {
     if (fs::path(p).extension() == ".gltf")
       owned_files.push_back(
           (fs::path(p).parent_path() / (fs::path(p).stem().string() + ".bin")).string());
+    for (int k : plan.outputs[i].items) {
+      const std::string& sheet = run.items[k].preview;
+      if (sheet.empty()) continue;
+      fs::create_directories(fs::path(sheet).parent_path(), ec);
+      if (ec) return IoError(sheet + ": cannot create the preview folder: " + ec.message());
+      owned_files.push_back(sheet);
+    }
   }
   remove_stale_temporaries(owned_files);
 

@@ -59,7 +59,9 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
        << " outputs written in " << format_duration(sum.seconds) << ".</p>\n"
        << "<table><tr><th>line</th><th>character</th><th>status</th><th>frames</th>"
           "<th>fit RMSE (mm)</th><th>max error (mm)</th><th>jitter</th><th>time (s)</th>"
-          "<th>output</th><th>error</th></tr>\n";
+          "<th>output</th><th>error</th>"
+       << (o.preview.empty() ? "" : "<th>sheet</th>") << "</tr>\n";
+  const fs::path report_dir = fs::absolute(run.report).parent_path();
   for (const auto& r : sum.items) {
     rep["items"].push_back({{"line", r.line},
                             {"character", r.character},
@@ -71,6 +73,7 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
                             {"max_error_mm", r.max_error_mm},
                             {"jitter", r.jitter},
                             {"seconds", r.seconds}});
+    if (!o.preview.empty()) rep["items"].back()["preview"] = r.status == "failed" ? "" : r.preview;
     char nums[256];
     std::snprintf(nums, sizeof nums,
                   "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
@@ -79,7 +82,20 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
     html << "<tr class=\"" << r.status << "\"><td>" << xml_escape(r.line) << "</td><td>"
          << xml_escape(r.character) << "</td><td>" << r.status << "</td>" << nums << "<td>"
          << xml_escape(fs::path(r.output).lexically_relative(m.folder).string()) << "</td><td>"
-         << xml_escape(r.error) << "</td></tr>\n";
+         << xml_escape(r.error) << "</td>";
+    if (!o.preview.empty()) {
+      // A thumbnail linking to the whole sheet; the page stays light with hundreds of items.
+      html << "<td>";
+      if (r.status != "failed") {
+        std::error_code ec;
+        const auto rel = fs::relative(fs::absolute(r.preview), report_dir, ec);
+        const std::string src = xml_escape(ec ? r.preview : rel.generic_string());
+        html << "<a href=\"" << src << "\"><img loading=\"lazy\" width=\"240\" src=\"" << src
+             << "\" alt=\"" << xml_escape(r.line + " on " + r.character) << "\"></a>";
+      }
+      html << "</td>";
+    }
+    html << "</tr>\n";
   }
   html << "</table>\n</body></html>\n";
   RIGCAST_RETURN_IF_ERROR(write_text_atomic(run.report, rep.dump(2) + "\n"));

@@ -85,8 +85,18 @@ std::vector<int> resume_batch(BatchRun& run) {
       }
       const auto in_time = newest(deps);
       std::error_code ec;
+      // Asked-for sheets count as outputs: one missing, or older than the inputs, redoes the
+      // output (and so its sheets).
+      bool sheets = true;
+      for (int i : out.items) {
+        const std::string& sheet = items[i].preview;
+        if (sheet.empty()) continue;
+        const auto t = fs::last_write_time(sheet, ec);
+        sheets = sheets && !ec && in_time && t >= *in_time;
+      }
+      ec.clear();
       const auto out_time = fs::last_write_time(out.path, ec);
-      if (in_time && !ec && out_time >= *in_time) {
+      if (in_time && !ec && out_time >= *in_time && sheets) {
         std::vector<BatchItemReport> previous;
         if (read_sidecar(sidecar_of(out.path), out.settings_hash, out.items.size(), previous)) {
           skip = true;

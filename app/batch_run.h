@@ -44,8 +44,9 @@ struct BatchRun {
 // The sidecar beside an output: its settings hash and its items' results.
 std::string sidecar_of(const std::string& output);
 
-// Refuses outputs (and the report) that would overwrite an input, sets run.report, creates the
-// output folders and removes the temporaries a killed run left for this shard's outputs.
+// Refuses outputs (the report, the sheets) that would overwrite an input, sets run.report,
+// creates the output and preview folders and removes the temporaries a killed run left for this
+// shard's outputs. Needs run.items' paths.
 Status prepare_batch_outputs(BatchRun& run);
 
 // The owned outputs to (re)do, in plan order; the items of the others are marked "skipped" with

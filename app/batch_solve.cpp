@@ -12,6 +12,7 @@
 #include <set>
 
 #include "rigcast/app/batch_run.h"
+#include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/pca/basis_json.h"
 #include "rigcast/pca/param_take.h"
@@ -161,6 +162,8 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
   Progress progress(o.progress, static_cast<int>(to_solve.size()));
 
   auto solve = [&](int i, AnimationClip& clip, ClipReport& rep) -> Status {
+    Eigen::MatrixXd warped;
+    const bool sheet = !items[i].preview.empty();
     const BatchPlanItem& it = plan.items[i];
     const BatchLine& l = m.lines[it.line];
     const auto& rig = chars[it.character].rigs.at(l.basis);
@@ -186,11 +189,12 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
       if (!take.ok()) return take.status();
       RIGCAST_RETURN_IF_ERROR(check_finite(*take, l.params));
     }
-    Status s = retarget_clip(*rig, std::move(*take), l.name, clip, rep);
+    Status s = retarget_clip(*rig, std::move(*take), l.name, clip, rep, sheet ? &warped : nullptr);
     if (!s.ok()) return InvalidInput((l.take.empty() ? l.params : l.take) + ": " + s.message());
     s = clip.Validate();
     if (!s.ok())
       return InvalidInput((l.take.empty() ? l.params : l.take) + ": solved clip: " + s.message());
+    if (sheet) return write_retarget_preview(*rig, clip, warped, items[i].preview).status();
     return Status::Ok();
   };
 

@@ -24,6 +24,9 @@ void add_batch_commands(CLI::App& app, Action* action) {
   cmd->add_flag("--force", a->batch.force, "Redo outputs that are up to date");
   cmd->add_option("--report", a->batch.report,
                   "Report JSON (+ .html beside; default: report.json in the output folder)");
+  cmd->add_option("--preview", a->batch.preview,
+                  "Folder for a contact sheet per item (DIR/<character>/<line>.png), shown in the "
+                  "HTML report");
   cmd->callback([a, action] {
     *action = [a] {
       if (!a->shard.empty()) {

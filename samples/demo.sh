@@ -60,11 +60,12 @@ echo "== rigcast retarget: the same takes with the jaw bone driven (hybrid: Bip0
   --out "$out/rocketbox_male_08_hybrid.glb" --report "$out/retarget_hybrid_report.json" \
   --preview "$out/previews/hybrid"
 echo "== rigcast batch: takes and PCA parameters onto every bundled character (samples/batch.json)"
-RIGCAST_DEMO_OUT="$(cd "$out" && pwd)" "$rigcast" batch "$here/batch.json"
+RIGCAST_DEMO_OUT="$(cd "$out" && pwd)" "$rigcast" batch "$here/batch.json" \
+  --preview "$out/batch/sheets"
 echo "== demo done: outputs in $out. Open:"
 echo "   $out/pca_evaluation/report.html       the paper's objective evaluation (Fig. 3, 4, Table 1)"
 echo "   $out/perception_analysis/report.html  the perceptual test's analysis (simulated votes)"
 echo "   $out/retarget_report.html             the retargets, with contact sheets of the face"
 echo "   $out/previews/*/*.png                 the contact sheets (blendshape and hybrid solves)"
-echo "   $out/batch/report.html                the batch run"
+echo "   $out/batch/report.html                the batch run, with each item's sheet"
 echo "   the .glb files play in any glTF viewer or Blender"

@@ -10,6 +10,7 @@
 
 #include "batch_test_util.h"
 #include "rigcast/app/batch_manifest.h"
+#include "rigcast/media/png_image.h"
 
 namespace rigcast {
 namespace {
@@ -255,6 +256,46 @@ TEST_P(Batch, NeverOverwritesAnInput) {
     EXPECT_NE(s.message().find("face_A.glb: output would overwrite an input"), std::string::npos)
         << s.message();
   }
+}
+
+TEST_P(Batch, PreviewSheetsAreShownAndKeptUpToDate) {
+  const std::string a = setup("a", 2, 2);
+  BatchOptions o;
+  o.manifest = a + "/batch.json";
+  o.jobs = 2;
+  o.preview = a + "/sheets";
+  BatchSummary sum;
+  ASSERT_TRUE(run_batch(o, &sum, nullptr).ok());
+  ASSERT_EQ(sum.items.size(), 4u);
+  for (const auto& r : sum.items) {
+    EXPECT_EQ(r.preview, a + "/sheets/" + r.character + "/" + r.line + ".png");
+    auto img = read_png(r.preview);
+    ASSERT_TRUE(img.ok()) << img.status().message();
+    EXPECT_GE(img->width, 2 * 400);   // front and three-quarter, 400 x 300 px each
+    EXPECT_GE(img->height, 3 * 300);  // >= 6 frames, two per row
+  }
+  // The page shows each sheet, relative to the report.
+  const std::string html = test::slurp(a + "/out/report.html");
+  EXPECT_NE(html.find("src=\"../sheets/face_B/line_01.png\""), std::string::npos);
+  std::ifstream jf(a + "/out/report.json");
+  const json rep = json::parse(jf);
+  EXPECT_EQ(rep["items"][0]["preview"], sum.items[0].preview);
+  // Up to date with its sheets; a missing sheet redoes its output.
+  ASSERT_TRUE(run_batch(o, &sum, nullptr).ok());
+  EXPECT_EQ(sum.skipped, 4);
+  fs::remove(a + "/sheets/face_A/line_00.png");
+  ASSERT_TRUE(run_batch(o, &sum, nullptr).ok());
+  EXPECT_EQ(sum.done, GetParam() == "per_line" ? 1 : 2);
+  EXPECT_TRUE(fs::exists(a + "/sheets/face_A/line_00.png"));
+  // A sheet never overwrites an input.
+  o.preview = a;
+  fs::create_directories(a + "/face_A");
+  fs::copy_file(a + "/map.json", a + "/face_A/line_00.png");
+  json j = test::batch_manifest_json(2, 2, GetParam());
+  j["characters"][0]["map"] = "face_A/line_00.png";
+  test::write_json(j, a + "/batch.json");
+  Status s = run_batch(o, &sum, nullptr);
+  EXPECT_NE(s.message().find("would overwrite an input"), std::string::npos) << s.message();
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, Batch, ::testing::Values("per_character", "per_line"));
