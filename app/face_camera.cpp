@@ -103,7 +103,7 @@ Camera face_camera(const CharacterMesh& mesh, const CorrespondenceMap& map,
   fit.height = height;
   fit.up = up;
   fit.front = Eigen::AngleAxisd(turn_degrees * M_PI / 180.0, up) * front;
-  fit.fill = 0.62;
+  fit.fill = 0.9;
   return fit_camera(points_mm, fit);
 }
 

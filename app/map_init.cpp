@@ -1,5 +1,6 @@
 #include "rigcast/app/map_init.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -122,6 +123,46 @@ void report_snaps(std::vector<std::pair<double, std::string>> snaps, double mm,
     log->push_back("warning: markers far from the face after the fit (mm):" + list +
                    "; check the landmarks (map preview)");
   }
+}
+
+// Millimetres per mesh unit: in the scene's units, the decade nearest to the fitted scale
+// (faces differ in size, units come in decades), times the mesh node's scale. That scale is
+// 1 for most files; quantised glTF (gltfpack) stores integer positions under a scale node
+// (0.000114 m per unit on the Rocketbox file), and an armature's 0.01 turns cm into m.
+double mesh_unit_mm(const Character& character, const CharacterMesh& mesh, double fit_scale) {
+  double node_scale = 1;
+  if (!mesh.nodes.empty()) {
+    const double det =
+        std::abs(node_world_transform(character, mesh.nodes[0]).linear().determinant());
+    if (std::isfinite(det) && det > 0) node_scale = std::cbrt(det);
+    // A decade stored in float (1.0 after a float rotation) is that decade.
+    const double decade = std::round(std::log10(node_scale));
+    if (std::abs(std::log10(node_scale) - decade) < 1e-5) node_scale = std::pow(10.0, decade);
+  }
+  return node_scale * std::pow(10.0, std::round(std::log10(1.0 / (fit_scale * node_scale))));
+}
+
+// The jaw, when the mesh's skin has a joint named so: what the bone and hybrid solvers drive
+// (rotation only; a hinge and limits are the user's to add).
+std::vector<JointCorrespondence> jaw_joints(const Character& character, const CharacterMesh& mesh) {
+  std::vector<JointCorrespondence> jaws;
+  for (int n : mesh.nodes) {
+    const int skin = character.nodes[n].skin;
+    if (skin < 0) continue;
+    for (int j : character.skins[skin].joints) {
+      const std::string& name = character.nodes[j].name;
+      std::string lower = name;
+      for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      if (lower.find("jaw") == std::string::npos) continue;
+      if (std::any_of(jaws.begin(), jaws.end(),
+                      [&](const JointCorrespondence& jc) { return jc.name == name; }))
+        continue;
+      JointCorrespondence jc;
+      jc.name = name;
+      jaws.push_back(jc);
+    }
+  }
+  return jaws;
 }
 
 // The map and, when asked, its preview. The preview first: should either file fail, neither
@@ -249,9 +290,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     return InvalidInput(o.markers + ": expected at least 3 markers in the map, found " +
                         std::to_string(map.markers.size()) +
                         " (option 'drop' or gaps in the neutral frame left the others out)");
-  // Millimetres per mesh unit: the decade nearest to the fitted scale (faces differ in size,
-  // units come in decades).
-  map.mesh_unit_mm = std::pow(10.0, std::round(std::log10(1.0 / fit->scale)));
+  map.mesh_unit_mm = mesh_unit_mm(*character, mesh, fit->scale);
   report_snaps(snaps, map.mesh_unit_mm, log);
   std::error_code ec;
   const auto map_dir = std::filesystem::absolute(o.out).parent_path();
@@ -264,6 +303,13 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   // A little ridge keeps the solve well posed when targets overlap at the markers (visemes and
   // ARKit shapes of one rig often do); it scales with the rig (see blendshape_solve.h).
   map.solver.set_number("l2", 1e-3);
+  std::vector<JointCorrespondence> jaws = jaw_joints(*character, mesh);
+  if (!jaws.empty()) {
+    if (log)
+      log->push_back("solver.joints: " + jaws[0].name + (jaws.size() > 1 ? " and others" : "") +
+                     " (the jaw, for the bone and hybrid solvers)");
+    map.solver.set_joints("joints", std::move(jaws));
+  }
   map.file = o.out;
   if (o.stabilize.empty()) {
     auto chosen = choose_stable_markers(*take, o.markers, mesh, map, log);

@@ -107,6 +107,7 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   RetargetRig rig;
   rig.head_space = head_space && !head_space->stable_markers.empty();
   rig.character = std::move(character);
+  if (!solver_type.empty()) map.solver_type = solver_type;  // so messages name the one in use
   rig.map = std::make_shared<const CorrespondenceMap>(std::move(map));
   const CorrespondenceMap& m = *rig.map;
   const Character& ch = *rig.character;
@@ -160,7 +161,7 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   rig.binding.map = rig.map.get();
   rig.binding.mesh = *mesh;
   rig.binding.points = *q;
-  auto solver = make_rig_solver(solver_type.empty() ? m.solver_type : solver_type, rig.binding);
+  auto solver = make_rig_solver(m.solver_type, rig.binding);
   if (!solver.ok()) return solver.status();
   rig.solver = std::move(*solver);
   return rig;

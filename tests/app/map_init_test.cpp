@@ -55,6 +55,37 @@ TEST(MapInit, NoneTurnsStabilisationOffAndNamesAreKept) {
   EXPECT_EQ(given->stabilize, o.stabilize);
 }
 
+TEST(MapInit, RecordsTheJawJointAndMetres) {
+  test::TempDir dir;
+  MapInitOptions o = bundled(dir);
+  ASSERT_TRUE(map_init(o, nullptr).ok());
+  auto glb = load_correspondence_map(o.out);
+  ASSERT_TRUE(glb.ok());
+  EXPECT_EQ(glb->mesh_unit_mm, 1000.0);  // metres
+  const auto& joints = glb->solver.joints("joints");
+  ASSERT_EQ(joints.size(), 1u);
+  EXPECT_EQ(joints[0].name, "Bip01 MJaw");
+  EXPECT_FALSE(joints[0].translate);
+}
+
+TEST(MapInit, QuantisedMeshGetsItsNodeScale) {
+  RIGCAST_REQUIRE_SHARED_DATA();
+  // gltfpack's file of the same face: integer positions under a node scaled 0.000114474205 m
+  // per unit. Its landmarks are the bundled file's vertices found again on it.
+  test::TempDir dir;
+  MapInitOptions o = bundled(dir);
+  o.character = shared + "/rigs/rocketbox/Male_Adult_08_facial_arkit_visemes.meshopt.glb";
+  o.landmarks = {{"ForeHead_M", 2888},
+                 {"Chin", 2650},
+                 {"Mouth_Lend", 2685},
+                 {"Mouth_Rend", 2715},
+                 {"NoseHead", 2806}};
+  ASSERT_TRUE(map_init(o, nullptr).ok());
+  auto map = load_correspondence_map(o.out);
+  ASSERT_TRUE(map.ok());
+  EXPECT_NEAR(map->mesh_unit_mm, 0.114474205, 1e-7);
+}
+
 }  // namespace
 }  // namespace rigcast
 

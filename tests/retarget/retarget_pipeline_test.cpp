@@ -164,6 +164,10 @@ TEST_F(Retarget, BadInputsFailWithClearMessages) {
   o.solver = "nonsense";
   s = retarget(o, nullptr);
   EXPECT_NE(s.message().find("blendshape"), std::string::npos) << s.message();
+  // A blendshape map asked for the bone solver: the message names the solver asked for.
+  o.solver = "bone";
+  s = retarget(o, nullptr);
+  EXPECT_NE(s.message().find("for the bone solver"), std::string::npos) << s.message();
 }
 
 TEST(CorrespondenceMap, RoundTripKeepsUnknownFields) {
