@@ -73,7 +73,7 @@ Expected<std::vector<std::string>> choose_stable_markers(const MarkerTake& take,
     }
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.2f", worst);
-    if (worst > 1.0)
+    if (worst > 2.0)
       log->push_back("warning: " + file + ": the most rigid upper-face markers still change " +
                      "their distances by " + buf + " mm RMS; check them (map preview)");
     log->push_back("stabilize: " + list + " (on the upper face; their distances change by " + buf +

@@ -1,5 +1,6 @@
 #include "rigcast/take/stable_markers.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -68,6 +69,50 @@ Expected<StableMarkerChoice> stable_markers(const MarkerTake& take,
       if (worst < pick_worst) pick_worst = worst, pick = k;
     }
     if (pick < 0 || !(pick_worst <= tolerance_mm)) break;
+    chosen.push_back(pick);
+  }
+  // A thin set (its second extent under half its first: a row across the forehead) leaves the
+  // head's nod poorly fixed, and at the mouth 100 mm below that error is what the solve sees.
+  // So while it is thin, the candidate that widens it most joins, if its distance changes stay
+  // within a looser bound (4x the tolerance, or twice the set's own worst): on the AnimFace
+  // speech take the nose bridge halves the fit error of every solve.
+  std::vector<Eigen::Vector3d> mean(c, Eigen::Vector3d::Zero());
+  for (int k = 0; k < c; ++k) {
+    int n = 0;
+    for (int f = 0; f < take.frame_count(); ++f)
+      if (take.valid(index[k], f)) mean[k] += take.positions.block<3, 1>(3 * index[k], f), ++n;
+    mean[k] /= std::max(1, n);
+  }
+  auto extents = [&](const std::vector<int>& set) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (int k : set) centre += mean[k];
+    centre /= static_cast<double>(set.size());
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int k : set) scatter += (mean[k] - centre) * (mean[k] - centre).transpose();
+    Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+    return Eigen::Vector2d(std::sqrt(std::max(0.0, ev[2])), std::sqrt(std::max(0.0, ev[1])));
+  };
+  double own_worst = 0;
+  for (int a : chosen)
+    for (int b : chosen)
+      if (a != b) own_worst = std::max(own_worst, change[a * c + b]);
+  const double loose = std::max(4 * tolerance_mm, 2 * own_worst);
+  while (static_cast<int>(chosen.size()) < most) {
+    const Eigen::Vector2d e = extents(chosen);
+    if (e[1] >= 0.5 * e[0]) break;
+    int pick = -1;
+    double pick_width = e[1];
+    for (int k = 0; k < c; ++k) {
+      if (std::find(chosen.begin(), chosen.end(), k) != chosen.end()) continue;
+      double worst = 0;
+      for (int j : chosen) worst = std::max(worst, change[k * c + j]);
+      if (!(worst <= loose)) continue;
+      std::vector<int> with = chosen;
+      with.push_back(k);
+      const double width = extents(with)[1];
+      if (width > pick_width) pick_width = width, pick = k;
+    }
+    if (pick < 0) break;
     chosen.push_back(pick);
   }
   std::sort(chosen.begin(), chosen.end());
