@@ -7,4 +7,6 @@ foreach(src ${benches})
   target_link_libraries(${name} PRIVATE rigcast::app rigcast_warnings)
   # bench_pca_evaluate runs bench/pca_evaluate_numpy.py from the source tree.
   target_compile_definitions(${name} PRIVATE RIGCAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # bench_transfer shares its ground truth with the tests (tests/transfer_eval.h).
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}/tests")
 endforeach()

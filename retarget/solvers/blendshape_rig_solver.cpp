@@ -1,7 +1,9 @@
 // The "blendshape" RigSolver: the bounded, smoothed least-squares solve of blendshape_solve over
 // the map's mesh's morph targets; every other mesh with targets of the same names (teeth,
 // eyes, ...) gets the same weight curves.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <unordered_map>
 
@@ -18,9 +20,11 @@ class BlendshapeRigSolver final : public RigSolver {
   const char* type() const override { return "blendshape"; }
 
   static Expected<std::unique_ptr<RigSolver>> make(const RigBinding& b) {
-    auto solver = blendshape_binding(b);
+    TargetSemantics semantics;
+    auto solver = blendshape_binding(b, nullptr, &semantics);
     if (!solver.ok()) return solver.status();
-    auto out = std::unique_ptr<BlendshapeRigSolver>(new BlendshapeRigSolver(b, std::move(*solver)));
+    auto out = std::unique_ptr<BlendshapeRigSolver>(
+        new BlendshapeRigSolver(b, std::move(*solver), std::move(semantics)));
     return std::unique_ptr<RigSolver>(std::move(out));
   }
 
@@ -33,21 +37,23 @@ class BlendshapeRigSolver final : public RigSolver {
     report.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     set_fit(report, binding_.map->mesh_unit_mm, r.fit_rmse_mm, r.max_error_mm, r.jitter, w.cols());
+    finish_blendshape_weights(binding_, solver_, semantics_, targets, w, report);
     weight_channels(binding_, std::move(w), clip);
     return Status::Ok();
   }
 
  private:
-  BlendshapeRigSolver(const RigBinding& b, BlendshapeSolver s)
-      : binding_(b), solver_(std::move(s)) {}
+  BlendshapeRigSolver(const RigBinding& b, BlendshapeSolver s, TargetSemantics m)
+      : binding_(b), solver_(std::move(s)), semantics_(std::move(m)) {}
   RigBinding binding_;
   BlendshapeSolver solver_;
+  TargetSemantics semantics_;
 };
 
 }  // namespace
 
-Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
-                                              const std::vector<uint8_t>* held) {
+Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::vector<uint8_t>* held,
+                                              TargetSemantics* semantics) {
   const Character& c = *b.character;
   const CorrespondenceMap& map = *b.map;
   const CharacterMesh& mesh = c.meshes[b.mesh];
@@ -100,11 +106,43 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b,
     if (s.targets.empty())
       return InvalidInput(map.file + ": solver: every target of mesh '" + mesh.name +
                           "' is held (none moves a correspondence point apart from the bones)");
+    // A rig with the ARKit base solves its ARKit shapes: visemes, FACS units and vendor sets
+    // are combinations of them that would take weight from the shapes that mean the expression.
+    TargetSemantics sem = target_semantics(mesh, d, s.targets, set.number("hold_compounds") != 0);
+    std::vector<int> base;
+    for (int i : s.targets)
+      if (!std::binary_search(sem.compounds.begin(), sem.compounds.end(), i)) base.push_back(i);
+    s.targets = std::move(base);
+    if (semantics) *semantics = std::move(sem);
+  } else if (semantics) {
+    *semantics = target_semantics(mesh, d, s.targets, false);
   }
+  if (semantics && set.number("antagonists") == 0) semantics->antagonists.clear();
   const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
   auto solver = blendshape_precomputation(d, y0, s);
   if (!solver.ok()) return InvalidInput(map.file + ": solver: " + solver.status().message());
   return std::move(*solver);
+}
+
+void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solver,
+                               const TargetSemantics& semantics, const Eigen::MatrixXd& targets,
+                               Eigen::MatrixXd& w, ClipReport& report) {
+  if (semantics.antagonists.empty()) return;
+  resolve_antagonists(semantics.antagonists, w);
+  // The fit of what is written: y0 + D w against the markers present.
+  double sum = 0, mx = 0;
+  long count = 0;
+  for (Eigen::Index t = 0; t < w.cols(); ++t) {
+    const Eigen::VectorXd p = solver.y0 + solver.D * w.col(t);
+    for (Eigen::Index i = 0; i + 2 < targets.rows(); i += 3) {
+      const Eigen::Vector3d y = targets.block<3, 1>(i, t);
+      if (y.hasNaN()) continue;
+      const double e = (y - p.segment<3>(i)).norm();
+      sum += e * e, mx = std::max(mx, e), ++count;
+    }
+  }
+  report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * b.map->mesh_unit_mm;
+  report.max_error_mm = mx * b.map->mesh_unit_mm;
 }
 
 void weight_channels(const RigBinding& b, Eigen::MatrixXd&& w, AnimationClip& clip) {
@@ -153,6 +191,14 @@ std::vector<SettingSpec> blendshape_solver_settings() {
        inf},
       {"bounds", T::kRanges, "[lower, upper] per target, by map name (default [0, 1])"},
       {"fixed", T::kValues, "targets held at a value, by map name"},
+      {"hold_compounds", T::kNumber,
+       "1: on a rig with the ARKit base (26 or more of the 52 seen at the markers), solve the "
+       "ARKit shapes only and hold the others (visemes, FACS, vendor sets) at 0; 0: solve all",
+       1, 0, 1},
+      {"antagonists", T::kNumber,
+       "1: never both of a pair that pulls apart (jawLeft/jawRight, mouthLeft/mouthRight, or "
+       "deltas at the markers with cosine < -0.9); the smaller goes to 0; 0: leave them",
+       1, 0, 1},
   };
 }
 

@@ -54,7 +54,8 @@ class HybridRigSolver final : public RigSolver {
       const double all = d.col(i).squaredNorm();
       held[i] = all > 0 && (q.transpose() * d.col(i)).squaredNorm() > 0.5 * all;
     }
-    auto blend = blendshape_binding(b, &held);
+    TargetSemantics semantics;
+    auto blend = blendshape_binding(b, &held, &semantics);
     if (!blend.ok()) return blend.status();
     // The alternation runs without smoothing (per-frame solves, cheap); one smoothed pass of
     // each follows from its result.
@@ -70,7 +71,8 @@ class HybridRigSolver final : public RigSolver {
       blend0 = std::move(*b0);
     }
     return std::unique_ptr<RigSolver>(new HybridRigSolver(b, std::move(*bone), std::move(*blend),
-                                                          std::move(bone0), std::move(blend0)));
+                                                          std::move(bone0), std::move(blend0),
+                                                          std::move(semantics)));
   }
 
   Status solve(const Eigen::MatrixXd& targets, AnimationClip& clip,
@@ -120,6 +122,10 @@ class HybridRigSolver final : public RigSolver {
       RIGCAST_RETURN_IF_ERROR(blendshape_solve(blend_, residual, w, &wr));
       offsets.noalias() = blend_.D * w;
     }
+    if (!semantics_.antagonists.empty()) {
+      resolve_antagonists(semantics_.antagonists, w);
+      offsets.noalias() = blend_.D * w;
+    }
     report.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // Fit over every marker: skinned neutral + shapes against the targets.
@@ -148,17 +154,19 @@ class HybridRigSolver final : public RigSolver {
   static constexpr double kDofTolerance = 1e-6;  // rad (or parent units)
   static constexpr double kWeightTolerance = 1e-5;
   HybridRigSolver(const RigBinding& b, BoneSolver bone, BlendshapeSolver blend, BoneSolver bone0,
-                  BlendshapeSolver blend0)
+                  BlendshapeSolver blend0, TargetSemantics semantics)
       : binding_(b),
         bone_(std::move(bone)),
         blend_(std::move(blend)),
         bone0_(std::move(bone0)),
-        blend0_(std::move(blend0)) {}
+        blend0_(std::move(blend0)),
+        semantics_(std::move(semantics)) {}
   RigBinding binding_;
   BoneSolver bone_;
   BlendshapeSolver blend_;
   BoneSolver bone0_;  // the same without smoothing, for the alternation
   BlendshapeSolver blend0_;
+  TargetSemantics semantics_;
 };
 
 }  // namespace

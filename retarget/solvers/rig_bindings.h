@@ -9,6 +9,7 @@
 #include "rigcast/retarget/rig_solver.h"
 #include "rigcast/retarget/solve/blendshape_solve.h"
 #include "rigcast/retarget/solve/bone_solve.h"
+#include "rigcast/retarget/target_semantics.h"
 #include "rigcast/rig/animation_clip.h"
 
 namespace rigcast {
@@ -17,8 +18,17 @@ namespace rigcast {
 // at 0). Errors name the map file and field.
 // held: K flags or nullptr; a flagged target is held at 0 unless the map lists it in
 // solver.targets.
+// semantics: optional out, what the targets mean (target_semantics.h); with the map's
+// hold_compounds (default on) a rig with the ARKit base solves its ARKit shapes only.
 Expected<BlendshapeSolver> blendshape_binding(const RigBinding& binding,
-                                              const std::vector<uint8_t>* held = nullptr);
+                                              const std::vector<uint8_t>* held = nullptr,
+                                              TargetSemantics* semantics = nullptr);
+
+// After a solve: antagonists resolved (the map's "antagonists", default on) and the fit of the
+// weights that are written, in the report (mesh units converted). targets: 3N x T, mesh units.
+void finish_blendshape_weights(const RigBinding& binding, const BlendshapeSolver& solver,
+                               const TargetSemantics& semantics, const Eigen::MatrixXd& targets,
+                               Eigen::MatrixXd& weights, ClipReport& report);
 
 // weights: K x T for the bound mesh's targets (moved into the clip: long clips are big). Adds a
 // weights channel for every node of the bound mesh and of every other mesh with targets of the

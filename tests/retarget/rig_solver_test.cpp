@@ -148,10 +148,12 @@ TEST(RigSolverRegistry, BuiltInSolversDeclareWhatTheyRead) {
   for (const auto& e : rig_solver_registry())
     for (const auto& s : e.settings) declared[e.type].insert(s.name);
   EXPECT_EQ(declared["blendshape"],
-            (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds", "fixed"}));
+            (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds", "fixed",
+                                   "hold_compounds", "antagonists"}));
   EXPECT_EQ(declared["bone"], (std::set<std::string>{"joints", "l2", "smoothing"}));
-  EXPECT_EQ(declared["hybrid"], (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds",
-                                                       "fixed", "joints"}));
+  EXPECT_EQ(declared["hybrid"],
+            (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds", "fixed",
+                                   "hold_compounds", "antagonists", "joints"}));
 }
 
 }  // namespace

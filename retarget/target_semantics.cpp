@@ -1,0 +1,72 @@
+#include "rigcast/retarget/target_semantics.h"
+
+#include <algorithm>
+#include <set>
+
+#include "rigcast/rig/arkit_names.h"
+
+namespace rigcast {
+
+TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixXd& D,
+                                 const std::vector<int>& solved, bool hold_compounds,
+                                 double opposed) {
+  TargetSemantics s;
+  const int k = static_cast<int>(mesh.targets.size());
+  s.arkit.assign(k, -1);
+  for (int i = 0; i < k; ++i) s.arkit[i] = arkit_match(mesh.targets[i].name).index;
+  std::set<int> seen;
+  for (int i : solved)
+    if (s.arkit[i] >= 0) seen.insert(s.arkit[i]);
+  s.arkit_base = 2 * static_cast<int>(seen.size()) >= kArkitShapes;
+  if (s.arkit_base && hold_compounds)
+    for (int i : solved)
+      if (s.arkit[i] < 0) s.compounds.push_back(i);
+  std::vector<int> free;
+  for (int i : solved)
+    if (!std::binary_search(s.compounds.begin(), s.compounds.end(), i)) free.push_back(i);
+  auto add = [&](int a, int b, bool named) {
+    const double aa = D.col(a).squaredNorm(), bb = D.col(b).squaredNorm();
+    const double ab = D.col(a).dot(D.col(b));
+    Antagonist p;
+    p.a = a, p.b = b, p.named = named;
+    p.b_in_a = aa > 0 ? std::max(0.0, -ab / aa) : 0;
+    p.a_in_b = bb > 0 ? std::max(0.0, -ab / bb) : 0;
+    s.antagonists.push_back(p);
+  };
+  const int jaw_open = arkit_match("jawOpen").index, mouth_close = arkit_match("mouthClose").index;
+  for (size_t x = 0; x < free.size(); ++x)
+    for (size_t y = x + 1; y < free.size(); ++y) {
+      const int a = free[x], b = free[y];
+      bool named = false;
+      for (const auto& [p, q] : arkit_antagonists())
+        named =
+            named || (s.arkit[a] == p && s.arkit[b] == q) || (s.arkit[a] == q && s.arkit[b] == p);
+      const double na = D.col(a).norm(), nb = D.col(b).norm();
+      // ARKit's mouthClose is defined on an open jaw (the lips meet while it is open): the two
+      // oppose at the lips by design and work together.
+      const bool together = (s.arkit[a] == jaw_open && s.arkit[b] == mouth_close) ||
+                            (s.arkit[a] == mouth_close && s.arkit[b] == jaw_open);
+      const bool apart =
+          !together && na > 0 && nb > 0 && D.col(a).dot(D.col(b)) < opposed * na * nb;
+      if (named || apart) add(a, b, named);
+    }
+  return s;
+}
+
+void resolve_antagonists(const std::vector<Antagonist>& pairs, Eigen::MatrixXd& w) {
+  for (const Antagonist& p : pairs)
+    for (Eigen::Index f = 0; f < w.cols(); ++f) {
+      double& a = w(p.a, f);
+      double& b = w(p.b, f);
+      if (a <= 0 || b <= 0) continue;
+      if (a >= b) {
+        a = std::max(0.0, a - p.b_in_a * b);
+        b = 0;
+      } else {
+        b = std::max(0.0, b - p.a_in_b * a);
+        a = 0;
+      }
+    }
+}
+
+}  // namespace rigcast

@@ -1,0 +1,48 @@
+// What a rig's morph targets mean, as far as a solve needs to know: which are ARKit shapes,
+// which are compounds of others (visemes, FACS units and vendor sets on a rig that also has the
+// ARKit base) and so held at 0, and which pairs pull the same part opposite ways (antagonists:
+// jawLeft/jawRight by name, or any two whose deltas at the markers point apart) and so are
+// never both on.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "rigcast/rig/character.h"
+
+namespace rigcast {
+
+struct Antagonist {
+  int a = -1, b = -1;  // targets
+  // How much of a's delta b cancels, per unit of b: max(0, -d_a.d_b / |d_a|^2) (and the
+  // reverse), at the correspondence points.
+  double b_in_a = 0, a_in_b = 0;
+  bool named = false;  // an ARKit pair; otherwise found by the deltas' directions
+};
+
+struct TargetSemantics {
+  std::vector<int> arkit;  // K: each target's ARKit shape (arkit_names.h), or -1
+  // The rig has the ARKit base: at least half of the 52 move the correspondence points.
+  bool arkit_base = false;
+  std::vector<int> compounds;  // targets held at 0 as compounds of the base, ascending
+  std::vector<Antagonist> antagonists;
+};
+
+// D: 3N x K target deltas at the correspondence points (any unit). `solved`: the targets the
+// solve may use (those that move a point). With `hold_compounds`, a rig with the ARKit base has
+// every other target in `compounds`. Antagonists are the named ARKit pairs and the solved pairs
+// whose deltas' cosine is below `opposed` (eyeBlink/eyeWide, eyeLookIn/eyeLookOut,
+// mouthLowerDown/mouthShrugLower), except jawOpen with mouthClose, which ARKit combines.
+// -0.9: at -0.6 speech's own combinations (jawOpen with mouthPress, brows with blinks) were
+// cut apart.
+TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixXd& D,
+                                 const std::vector<int>& solved, bool hold_compounds,
+                                 double opposed = -0.9);
+
+// weights: K x T, solved. Per frame and antagonist pair with both on, the smaller goes to 0 and
+// the larger gives up what the smaller cancelled of it (w_a - b_in_a w_b, not below 0): the
+// net motion stays close, and never both pull.
+void resolve_antagonists(const std::vector<Antagonist>& pairs, Eigen::MatrixXd& weights);
+
+}  // namespace rigcast

@@ -1,0 +1,75 @@
+// Target semantics: on the bundled Rocketbox character (52 ARKit shapes and 15 visemes) the
+// visemes are held as compounds and the named pairs found; antagonist resolution keeps the net
+// motion of an exactly opposed pair.
+#include "rigcast/retarget/target_semantics.h"
+
+#include <gtest/gtest.h>
+
+#include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/arkit_names.h"
+#include "rigcast/rig/character_io.h"
+
+namespace rigcast {
+namespace {
+
+TEST(TargetSemantics, RocketboxVisemesAreCompoundsOfItsArkitBase) {
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/characters/";
+  auto c = load_character(s + "rocketbox_male_08.glb");
+  ASSERT_TRUE(c.ok());
+  auto map = load_correspondence_map(s + "rocketbox_male_08.map.json");
+  ASSERT_TRUE(map.ok());
+  auto mi = map_mesh_index(*c, *map);
+  ASSERT_TRUE(mi.ok());
+  const CharacterMesh& mesh = c->meshes[*mi];
+  const Eigen::MatrixXd d = surface_deltas(mesh, *map);
+  std::vector<int> moving;
+  for (int k = 0; k < d.cols(); ++k)
+    if (d.col(k).norm() > 1e-9) moving.push_back(k);
+  const TargetSemantics sem = target_semantics(mesh, d, moving, true);
+  EXPECT_TRUE(sem.arkit_base);
+  int visemes = 0;
+  for (int k : sem.compounds) {
+    EXPECT_EQ(sem.arkit[k], -1) << mesh.targets[k].name;
+    visemes += mesh.targets[k].name.rfind("AA_VI_", 0) == 0;
+  }
+  EXPECT_EQ(visemes, static_cast<int>(sem.compounds.size()));
+  EXPECT_GE(visemes, 14);  // of 15: a viseme that moves no marker is not solved at all
+  bool jaw = false, mouth = false;
+  for (const Antagonist& p : sem.antagonists) {
+    const std::string a = arkit_name(sem.arkit[p.a]), b = arkit_name(sem.arkit[p.b]);
+    jaw = jaw || (p.named && a == "jawLeft" && b == "jawRight");
+    mouth = mouth || (p.named && a == "mouthLeft" && b == "mouthRight");
+    // jawOpen with mouthClose is ARKit's own combination, never an antagonist.
+    EXPECT_FALSE((a == "jawOpen" && b == "mouthClose") || (a == "mouthClose" && b == "jawOpen"));
+  }
+  EXPECT_TRUE(jaw);
+  EXPECT_TRUE(mouth);
+  // Without holding, nothing is a compound.
+  EXPECT_TRUE(target_semantics(mesh, d, moving, false).compounds.empty());
+}
+
+TEST(TargetSemantics, ResolvedAntagonistsKeepTheNetMotion) {
+  // Two targets, b = -0.5 a at the markers.
+  Eigen::MatrixXd d(3, 2);
+  d << 2, -1, 0, 0, 0, 0;
+  Antagonist p;
+  p.a = 0, p.b = 1;
+  p.b_in_a = 0.5, p.a_in_b = 2;
+  Eigen::MatrixXd w(2, 3);
+  w << 0.8, 0.1, 0.3,  //
+      0.4, 0.0, 0.9;
+  const Eigen::MatrixXd before = d * w;
+  resolve_antagonists({p}, w);
+  EXPECT_DOUBLE_EQ(w(0, 0), 0.6);  // 0.8 - 0.5 x 0.4
+  EXPECT_EQ(w(1, 0), 0.0);
+  EXPECT_EQ(w(0, 1), 0.1);  // only one on: untouched
+  EXPECT_EQ(w(0, 2), 0.0);  // b is larger: a goes, b gives up 2 x 0.3 (not below 0)
+  EXPECT_DOUBLE_EQ(w(1, 2), 0.3);
+  const Eigen::MatrixXd after = d * w;
+  EXPECT_NEAR((after.col(0) - before.col(0)).norm(), 0, 1e-12);
+  EXPECT_NEAR((after.col(2) - before.col(2)).norm(), 0, 1e-12);
+}
+
+}  // namespace
+}  // namespace rigcast
