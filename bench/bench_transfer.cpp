@@ -35,20 +35,25 @@ int main(int argc, char** argv) {
               frames, rate, dir.c_str());
   std::printf("%-16s %-16s %6s %6s %6s %6s %6s %6s %6s %6s %6s %7s\n", "source", "target", "shapes",
               "r", "MAE", "MAE0", "jaw r", "antag", "bnd/f", "bndmax", "cmpnd", "fit mm");
-  for (const auto& s : rigs) {
-    for (const auto& t : rigs) {
-      transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir};
-      auto score = transfer::run(c, truth, rate);
-      if (!score.ok()) {
-        std::printf("%-16s %-16s error: %s\n", s.name.c_str(), t.name.c_str(),
-                    score.status().message().c_str());
-        continue;
+  for (const bool calibrate : {false, true}) {
+    std::printf(calibrate ? "-- each target calibrated on a range-of-motion take (range_mode 2)\n"
+                          : "-- defaults (hold_compounds 1, antagonists 1, range_mode 0)\n");
+    for (const auto& s : rigs) {
+      for (const auto& t : rigs) {
+        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, calibrate};
+        auto score = transfer::run(c, truth, rate);
+        if (!score.ok()) {
+          std::printf("%-16s %-16s error: %s\n", s.name.c_str(), t.name.c_str(),
+                      score.status().message().c_str());
+          continue;
+        }
+        const auto& r = *score;
+        std::printf("%-16s %-16s %6d %6.3f %6.3f %6.3f %6.3f %6.3f %6.2f %6.0f %6.3f %7.2f\n",
+                    s.name.c_str(), t.name.c_str(), r.shapes, r.mean_r, r.mae, r.mae_zero, r.jaw_r,
+                    r.antagonists, r.at_bound_mean, r.at_bound_max, r.compound_share,
+                    r.fit_rmse_mm);
+        std::fflush(stdout);
       }
-      const auto& r = *score;
-      std::printf("%-16s %-16s %6d %6.3f %6.3f %6.3f %6.3f %6.3f %6.2f %6.0f %6.3f %7.2f\n",
-                  s.name.c_str(), t.name.c_str(), r.shapes, r.mean_r, r.mae, r.mae_zero, r.jaw_r,
-                  r.antagonists, r.at_bound_mean, r.at_bound_max, r.compound_share, r.fit_rmse_mm);
-      std::fflush(stdout);
     }
   }
   return 0;

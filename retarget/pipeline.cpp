@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
@@ -101,6 +102,10 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
                       solver_type, head_space);
 }
 
+namespace {
+Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space);
+}  // namespace
+
 Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                                    CorrespondenceMap map, const std::string& solver_type,
                                    const StabilizeSettings* head_space) {
@@ -161,14 +166,19 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   rig.binding.map = rig.map.get();
   rig.binding.mesh = *mesh;
   rig.binding.points = *q;
+  if (m.solver.number("range_mode") > 0) RIGCAST_RETURN_IF_ERROR(range_of_motion(rig, head_space));
   auto solver = make_rig_solver(m.solver_type, rig.binding);
   if (!solver.ok()) return solver.status();
   rig.solver = std::move(*solver);
   return rig;
 }
 
-Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
-                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped) {
+namespace {
+
+// The take stabilised (when the rig says so), in the map's marker order and warped into the
+// mesh: 3N x T, mesh space, NaN = missing.
+Expected<Eigen::MatrixXd> warped_markers(const RetargetRig& rig, MarkerTake& take,
+                                         const std::string& name) {
   if (!rig.stable.empty()) {
     auto r = stabilize(take, rig.stable, rig.stable_reference);
     if (!r.ok()) return InvalidInput(name + ": " + r.status().message());
@@ -177,9 +187,6 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   for (const auto& mc : rig.map->markers) names.push_back(mc.name);
   if (Status s = reorder_markers(take, names); !s.ok())
     return InvalidInput(name + ": " + s.message());
-  if (!(take.rate_hz > 0))
-    return InvalidInput(name +
-                        ": frame rate unknown: pass option 'rate' (the animation needs one)");
   const Eigen::Index n = static_cast<Eigen::Index>(names.size()), t = take.frame_count();
   Eigen::MatrixXd targets(3 * n, t);
   Eigen::Matrix3Xd out(3, n);
@@ -190,6 +197,55 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
       targets.block<3, 1>(3 * i, f) =
           take.valid(i, f) ? Eigen::Vector3d(out.col(i)) : Eigen::Vector3d::Constant(std::nan(""));
   }
+  return targets;
+}
+
+// The actor's range of motion for the binding: every frame of the map's solver.range_takes
+// (paths relative to the map), or of its neutral take when it names none, warped. Read once per
+// binding: a line's own loudness never changes it.
+Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space) {
+  const CorrespondenceMap& m = *rig.map;
+  std::vector<std::string> paths;
+  for (const auto& t : m.solver.names("range_takes"))
+    paths.push_back(std::filesystem::path(t).is_absolute() || m.file.empty()
+                        ? t
+                        : (std::filesystem::path(m.file).parent_path() / t).string());
+  if (paths.empty() && !m.neutral_take.empty()) paths.push_back(m.neutral_take_path());
+  std::vector<Eigen::MatrixXd> parts;
+  Eigen::Index frames = 0;
+  for (const auto& path : paths) {
+    std::vector<std::string> names;
+    for (const auto& mc : m.markers) names.push_back(mc.name);
+    Expected<MarkerTake> take = InvalidInput("");
+    if (head_space && !head_space->stable_markers.empty())
+      take = prepared_take(path, *head_space, names, {}, nullptr);
+    else
+      take = read_take(path);
+    if (!take.ok())
+      return InvalidInput(m.file + ": solver.range_takes: " + take.status().message());
+    auto w = warped_markers(rig, *take, path);
+    if (!w.ok()) return InvalidInput(m.file + ": solver.range_takes: " + w.status().message());
+    frames += w->cols();
+    parts.push_back(std::move(*w));
+  }
+  if (parts.empty()) return Status::Ok();
+  rig.binding.range.resize(parts[0].rows(), frames);
+  Eigen::Index at = 0;
+  for (const auto& p : parts) rig.binding.range.middleCols(at, p.cols()) = p, at += p.cols();
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
+                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped) {
+  auto warped_take = warped_markers(rig, take, name);
+  if (!warped_take.ok()) return warped_take.status();
+  Eigen::MatrixXd targets = std::move(*warped_take);
+  if (!(take.rate_hz > 0))
+    return InvalidInput(name +
+                        ": frame rate unknown: pass option 'rate' (the animation needs one)");
+  const Eigen::Index t = take.frame_count();
   clip = AnimationClip{};
   clip.name = name;
   clip.rate_hz = take.rate_hz;

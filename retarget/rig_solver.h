@@ -32,6 +32,10 @@ struct RigBinding {
   const CorrespondenceMap* map = nullptr;
   int mesh = -1;            // the map's mesh in the character
   Eigen::Matrix3Xd points;  // 3 x N, mesh space: the markers' neutral points on that mesh
+  // 3N x R, mesh space (NaN = missing): the actor's range of motion, warped (the map's
+  // solver.range_takes, or its neutral take); empty = none. Solvers that align their ranges to
+  // the actor's read it once, when they are made.
+  Eigen::MatrixXd range;
 };
 
 struct ClipReport {

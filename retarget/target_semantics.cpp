@@ -18,9 +18,15 @@ TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixX
   for (int i : solved)
     if (s.arkit[i] >= 0) seen.insert(s.arkit[i]);
   s.arkit_base = 2 * static_cast<int>(seen.size()) >= kArkitShapes;
+  // Face markers cannot see the eyeballs or the tongue: what eyeLook* and tongueOut would
+  // take is lid and lip motion other shapes mean.
+  auto unseen = [&](int i) {
+    const std::string n = s.arkit[i] >= 0 ? arkit_name(s.arkit[i]) : "";
+    return n.rfind("eyeLook", 0) == 0 || n == "tongueOut";
+  };
   if (s.arkit_base && hold_compounds)
     for (int i : solved)
-      if (s.arkit[i] < 0) s.compounds.push_back(i);
+      if (s.arkit[i] < 0 || unseen(i)) s.compounds.push_back(i);
   std::vector<int> free;
   for (int i : solved)
     if (!std::binary_search(s.compounds.begin(), s.compounds.end(), i)) free.push_back(i);

@@ -25,8 +25,13 @@ struct TargetSemantics {
   std::vector<int> arkit;  // K: each target's ARKit shape (arkit_names.h), or -1
   // The rig has the ARKit base: at least half of the 52 move the correspondence points.
   bool arkit_base = false;
-  std::vector<int> compounds;  // targets held at 0 as compounds of the base, ascending
+  // Targets held at 0, ascending: compounds of the base, and the ARKit shapes face markers
+  // cannot see (eyeLook*, tongueOut).
+  std::vector<int> compounds;
   std::vector<Antagonist> antagonists;
+  // K: range alignment (blendshape solver's range_mode): the solve's delta of target k is the
+  // rig's times range_scale[k], so its weight 1 is the actor's extreme. Empty or 1 = none.
+  Eigen::VectorXd range_scale;
 };
 
 // D: 3N x K target deltas at the correspondence points (any unit). `solved`: the targets the

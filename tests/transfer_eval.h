@@ -103,6 +103,16 @@ inline Eigen::MatrixXd speech_curves(int frames, double rate, unsigned seed = 1)
   return w;
 }
 
+// 52 x T: a range-of-motion session, every ARKit shape raised to 1 and back in turn (`seconds`
+// each), as an actor performs one for calibration.
+inline Eigen::MatrixXd range_of_motion_curves(double rate, double seconds = 1.0) {
+  const int each = static_cast<int>(seconds * rate);
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(kArkitShapes, kArkitShapes * each + 1);
+  for (int s = 0; s < kArkitShapes; ++s)
+    for (int f = 0; f < each; ++f) w(s, s * each + f) = 0.5 * (1 - std::cos(2 * M_PI * f / each));
+  return w;
+}
+
 // The bound mesh's weights of a solved clip (K x T, the mesh's targets in order).
 inline Eigen::MatrixXd clip_weights(const RetargetRig& rig, const AnimationClip& clip) {
   const CharacterMesh& mesh = rig.character->meshes[rig.binding.mesh];
@@ -154,6 +164,9 @@ struct Case {
   Rig source, target;
   std::string neutral_take;  // the actor take whose frame 0 places the source's markers
   std::string dir;
+  // A range-of-motion take (range_of_motion_curves) on the source calibrates the target's map
+  // (solver.range_takes, range_mode 2); otherwise the map's default (its neutral take, mode 1).
+  bool calibrate = false;
 };
 
 inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double rate) {
@@ -188,18 +201,25 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   const Eigen::MatrixXd d = surface_deltas(sm, *smap);
   const std::vector<int> src_rows = arkit_rows(sm);
   const int t = static_cast<int>(truth.cols());
-  Eigen::MatrixXd ws = Eigen::MatrixXd::Zero(d.cols(), t);
-  for (size_t k = 0; k < src_rows.size(); ++k)
-    if (src_rows[k] >= 0) ws.row(k) = truth.row(src_rows[k]);
   const Eigen::Map<const Eigen::VectorXd> q0(q->data(), q->size());
   std::vector<std::string> names;
   for (const auto& m : smap->markers) names.push_back(m.name);
-  MarkerTake take = make_empty_take(names, t);
-  take.rate_hz = rate;
-  take.positions = ((d * ws).colwise() + q0) * smap->mesh_unit_mm;
-  update_validity(take);
+  auto markers = [&](const Eigen::MatrixXd& arkit) {
+    Eigen::MatrixXd wk = Eigen::MatrixXd::Zero(d.cols(), arkit.cols());
+    for (size_t k = 0; k < src_rows.size(); ++k)
+      if (src_rows[k] >= 0) wk.row(k) = arkit.row(src_rows[k]);
+    MarkerTake m = make_empty_take(names, static_cast<int>(arkit.cols()));
+    m.rate_hz = rate;
+    m.positions = ((d * wk).colwise() + q0) * smap->mesh_unit_mm;
+    update_validity(m);
+    return m;
+  };
+  MarkerTake take = markers(truth);
   const std::string virtual_take = c.dir + "/" + c.source.name + ".virtual.c3d";
   RIGCAST_RETURN_IF_ERROR(write_take(take, virtual_take));
+  const std::string rom_take = c.dir + "/" + c.source.name + ".rom.c3d";
+  if (c.calibrate)
+    RIGCAST_RETURN_IF_ERROR(write_take(markers(range_of_motion_curves(rate)), rom_take));
   const Eigen::VectorXd src_reach = target_reach_mm(sm, *smap);
 
   // The target: its map from the virtual take's neutral frame, then the retarget.
@@ -209,6 +229,10 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   if (!dst_char.ok()) return dst_char.status();
   auto dmap = load_correspondence_map(dst_map);
   if (!dmap.ok()) return dmap.status();
+  if (c.calibrate) {
+    dmap->solver.set_names("range_takes", {rom_take});
+    dmap->solver.set_number("range_mode", 2);
+  }
   auto rig = retarget_rig(std::make_shared<const Character>(std::move(*dst_char)), *dmap, "");
   if (!rig.ok()) return rig.status();
   AnimationClip clip;

@@ -50,6 +50,42 @@ class BlendshapeRigSolver final : public RigSolver {
   TargetSemantics semantics_;
 };
 
+// Range alignment (after Ribera et al. 2017): per solved target, how far the actor goes along
+// it, so that weight 1 is the actor's extreme on every rig. The range frames are solved with
+// the bounds opened (upper 100, no smoothing); a target's scale is the level its weight holds
+// over the top 0.2% of those frames. `both_ways` (a range-of-motion take, every expression at its
+// extreme): that scale, at least 0.05. Otherwise (the actor's ordinary takes, which rarely reach an
+// extreme): at least 1, so only a rig whose shape is too small for the actor (weights beyond 1) is
+// rescaled, and a quiet take is never made loud. Returns K scales (1 for unsolved targets).
+Expected<Eigen::VectorXd> range_alignment(const Eigen::MatrixXd& d, const Eigen::VectorXd& y0,
+                                          const BlendshapeSolverSettings& settings,
+                                          const Eigen::MatrixXd& range, bool both_ways) {
+  BlendshapeSolverSettings open = settings;
+  open.smoothing = 0;
+  open.upper = 100;
+  open.upper_bounds = Eigen::VectorXd();
+  open.lower_bounds = Eigen::VectorXd();
+  auto raw = blendshape_precomputation(d, y0, open);
+  if (!raw.ok()) return raw.status();
+  Eigen::MatrixXd w;
+  RIGCAST_RETURN_IF_ERROR(blendshape_solve(*raw, range, w));
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(d.cols());
+  std::vector<double> v;
+  for (int k : raw->solved) {
+    v.clear();
+    for (Eigen::Index t = 0; t < w.cols(); ++t)
+      if (std::isfinite(w(k, t))) v.push_back(w(k, t));
+    if (v.empty()) continue;
+    // The level held by the top 0.2% of the frames (at least 3): a range-of-motion take holds
+    // each expression for a moment only, and one stray frame is not the actor's extreme.
+    const size_t top = std::max<size_t>(3, v.size() / 500);
+    const size_t at = v.size() > top ? v.size() - top : 0;
+    std::nth_element(v.begin(), v.begin() + at, v.end());
+    scale[k] = std::max(v[at], both_ways ? 0.05 : 1.0);
+  }
+  return scale;
+}
+
 }  // namespace
 
 Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::vector<uint8_t>* held,
@@ -119,7 +155,17 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::ve
   }
   if (semantics && set.number("antagonists") == 0) semantics->antagonists.clear();
   const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
-  auto solver = blendshape_precomputation(d, y0, s);
+  Eigen::MatrixXd dd = d;
+  const int mode = static_cast<int>(set.number("range_mode"));
+  if (semantics) semantics->range_scale = Eigen::VectorXd::Ones(k);
+  if (mode > 0 && b.range.cols() > 0 && semantics && !held) {
+    auto scale = range_alignment(d, y0, s, b.range, mode == 2);
+    if (!scale.ok())
+      return InvalidInput(map.file + ": solver.range_mode: " + scale.status().message());
+    semantics->range_scale = *scale;
+    dd = d * scale->asDiagonal();
+  }
+  auto solver = blendshape_precomputation(dd, y0, s);
   if (!solver.ok()) return InvalidInput(map.file + ": solver: " + solver.status().message());
   return std::move(*solver);
 }
@@ -127,13 +173,18 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::ve
 void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solver,
                                const TargetSemantics& semantics, const Eigen::MatrixXd& targets,
                                Eigen::MatrixXd& w, ClipReport& report) {
-  if (semantics.antagonists.empty()) return;
+  const bool aligned =
+      semantics.range_scale.size() > 0 && (semantics.range_scale.array() != 1.0).any();
+  if (semantics.antagonists.empty() && !aligned) return;
   resolve_antagonists(semantics.antagonists, w);
-  // The fit of what is written: y0 + D w against the markers present.
+  // The fit of what is written, as the character shows it (its own deltas, not the aligned
+  // ones: y0 + D w) against the markers present.
+  Eigen::MatrixXd shown = solver.D;
+  if (aligned) shown = solver.D * semantics.range_scale.cwiseInverse().asDiagonal();
   double sum = 0, mx = 0;
   long count = 0;
   for (Eigen::Index t = 0; t < w.cols(); ++t) {
-    const Eigen::VectorXd p = solver.y0 + solver.D * w.col(t);
+    const Eigen::VectorXd p = solver.y0 + shown * w.col(t);
     for (Eigen::Index i = 0; i + 2 < targets.rows(); i += 3) {
       const Eigen::Vector3d y = targets.block<3, 1>(i, t);
       if (y.hasNaN()) continue;
@@ -193,12 +244,21 @@ std::vector<SettingSpec> blendshape_solver_settings() {
       {"fixed", T::kValues, "targets held at a value, by map name"},
       {"hold_compounds", T::kNumber,
        "1: on a rig with the ARKit base (26 or more of the 52 seen at the markers), solve the "
-       "ARKit shapes only and hold the others (visemes, FACS, vendor sets) at 0; 0: solve all",
+       "ARKit shapes only and hold the others (visemes, FACS, vendor sets) and eyeLook*/"
+       "tongueOut at 0; 0: solve all",
        1, 0, 1},
       {"antagonists", T::kNumber,
        "1: never both of a pair that pulls apart (jawLeft/jawRight, mouthLeft/mouthRight, or "
        "deltas at the markers with cosine < -0.9); the smaller goes to 0; 0: leave them",
        1, 0, 1},
+      {"range_mode", T::kNumber,
+       "weight 1 = the actor's extreme, measured once on range_takes: 0 (default) off; 1 the "
+       "actor's takes: rescale targets the actor goes beyond; 2 a range-of-motion take: align "
+       "every target both ways",
+       0, 0, 2},
+      {"range_takes", T::kNames,
+       "takes of the actor's range of motion (paths relative to the map); empty: the neutral "
+       "take"},
   };
 }
 

@@ -176,7 +176,10 @@ std::vector<SettingSpec> bone_solver_settings();
 
 // The blendshape solver's settings and the bone solver's joints: the hybrid reads both.
 std::vector<SettingSpec> hybrid_solver_settings() {
-  std::vector<SettingSpec> s = blendshape_solver_settings();
+  std::vector<SettingSpec> s;
+  // Not range alignment yet: the alternation's offsets would need the rig's own deltas.
+  for (SettingSpec& b : blendshape_solver_settings())
+    if (b.name.rfind("range_", 0) != 0) s.push_back(std::move(b));
   for (const SettingSpec& b : bone_solver_settings())
     if (b.name == "joints") s.push_back(b);
   return s;

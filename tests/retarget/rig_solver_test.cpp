@@ -149,7 +149,7 @@ TEST(RigSolverRegistry, BuiltInSolversDeclareWhatTheyRead) {
     for (const auto& s : e.settings) declared[e.type].insert(s.name);
   EXPECT_EQ(declared["blendshape"],
             (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds", "fixed",
-                                   "hold_compounds", "antagonists"}));
+                                   "hold_compounds", "antagonists", "range_mode", "range_takes"}));
   EXPECT_EQ(declared["bone"], (std::set<std::string>{"joints", "l2", "smoothing"}));
   EXPECT_EQ(declared["hybrid"],
             (std::set<std::string>{"targets", "l2", "l1", "smoothing", "bounds", "fixed",

@@ -28,13 +28,17 @@ TEST(TargetSemantics, RocketboxVisemesAreCompoundsOfItsArkitBase) {
     if (d.col(k).norm() > 1e-9) moving.push_back(k);
   const TargetSemantics sem = target_semantics(mesh, d, moving, true);
   EXPECT_TRUE(sem.arkit_base);
-  int visemes = 0;
+  // Held: the visemes, and the ARKit shapes markers cannot see (eye looks, tongue).
+  int visemes = 0, unseen = 0;
   for (int k : sem.compounds) {
-    EXPECT_EQ(sem.arkit[k], -1) << mesh.targets[k].name;
-    visemes += mesh.targets[k].name.rfind("AA_VI_", 0) == 0;
+    const std::string& n = mesh.targets[k].name;
+    const std::string a = arkit_name(sem.arkit[k]);
+    visemes += n.rfind("AA_VI_", 0) == 0 && sem.arkit[k] < 0;
+    unseen += a.rfind("eyeLook", 0) == 0 || a == "tongueOut";
   }
-  EXPECT_EQ(visemes, static_cast<int>(sem.compounds.size()));
+  EXPECT_EQ(visemes + unseen, static_cast<int>(sem.compounds.size()));
   EXPECT_GE(visemes, 14);  // of 15: a viseme that moves no marker is not solved at all
+  EXPECT_GE(unseen, 1);
   bool jaw = false, mouth = false;
   for (const Antagonist& p : sem.antagonists) {
     const std::string a = arkit_name(sem.arkit[p.a]), b = arkit_name(sem.arkit[p.b]);
