@@ -1,6 +1,7 @@
 #include "rigcast/app/retarget_command.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -31,14 +32,26 @@ std::string retarget_report_html(const RetargetOptions& o, const std::string& so
       "<p>" +
       xml_escape(o.character) + " with " + xml_escape(o.map) + ", solver " + xml_escape(solver) +
       ".</p>\n<table><tr><th>clip</th><th>frames</th><th>fit RMSE (mm)</th>"
-      "<th>max error (mm)</th><th>jitter</th><th>solve (s)</th></tr>\n";
+      "<th>max error (mm)</th><th>jitter</th><th>solve (s)</th><th>active / frame</th>"
+      "<th>at bound / frame (max)</th><th>antagonists</th><th>compound share</th></tr>\n";
   for (const ClipReport& r : reports) {
     char nums[256];
     std::snprintf(nums, sizeof nums,
                   "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
                   "<td class=n>%.2e</td><td class=n>%.4f</td>",
                   r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.solve_seconds);
-    h += "<tr><td>" + xml_escape(r.name) + "</td>" + nums + "</tr>\n";
+    char weights[256] = "<td></td><td></td><td></td><td></td>";
+    if (std::isfinite(r.active_per_frame))
+      std::snprintf(
+          weights, sizeof weights,
+          "<td class=n>%.1f</td><td class=n>%.2f (%d)</td><td class=n>%.2f</td>"
+          "<td class=n>%s</td>",
+          r.active_per_frame, r.at_bound_per_frame, r.at_bound_max, r.antagonists,
+          std::isfinite(r.compound_share)
+              ? (std::to_string(static_cast<int>(std::lround(100 * r.compound_share))) + "%")
+                    .c_str()
+              : "");
+    h += "<tr><td>" + xml_escape(r.name) + "</td>" + nums + weights + "</tr>\n";
   }
   h += "</table>\n";
   for (size_t i = 0; i < previews.size() && i < reports.size(); ++i) {
@@ -51,6 +64,41 @@ std::string retarget_report_html(const RetargetOptions& o, const std::string& so
          xml_escape(reports[i].name) + "\">\n";
   }
   return h + "</body></html>\n";
+}
+
+// What the weights of a clip say beyond sane limits: the fit alone cannot tell a wrong answer.
+std::vector<std::string> weight_warnings(const ClipReport& r) {
+  std::vector<std::string> out;
+  if (!std::isfinite(r.active_per_frame)) return out;
+  char buf[256];
+  if (r.at_bound_per_frame > 1.0) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: %.1f weights a frame at the upper bound (at most %d): the character's "
+                  "shapes move less than the actor; align their ranges (solver.range_mode)",
+                  r.name.c_str(), r.at_bound_per_frame, r.at_bound_max);
+    out.push_back(buf);
+  }
+  if (r.antagonists > 0.05) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: antagonist shapes both on (up to %.2f): set solver.antagonists to 1",
+                  r.name.c_str(), r.antagonists);
+    out.push_back(buf);
+  }
+  if (r.compound_share > 0.1) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: %.0f%% of the weight is on shapes that are not ARKit (visemes, FACS) on a "
+                  "rig that has the ARKit base: set solver.hold_compounds to 1",
+                  r.name.c_str(), 100 * r.compound_share);
+    out.push_back(buf);
+  }
+  if (r.active_per_frame > 15) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: %.0f shapes active in an average frame: the solve spreads the motion; "
+                  "raise solver.l1",
+                  r.name.c_str(), r.active_per_frame);
+    out.push_back(buf);
+  }
+  return out;
 }
 
 }  // namespace
@@ -172,6 +220,16 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
                             {"max_error_mm", r.max_error_mm},
                             {"jitter", r.jitter},
                             {"solve_seconds", r.solve_seconds}});
+    if (std::isfinite(r.active_per_frame)) {
+      auto& c = rep["clips"].back();
+      c["active_per_frame"] = r.active_per_frame;
+      c["at_bound_per_frame"] = r.at_bound_per_frame;
+      c["at_bound_max"] = r.at_bound_max;
+      c["antagonists"] = r.antagonists;
+      if (std::isfinite(r.compound_share)) c["compound_share"] = r.compound_share;
+    }
+    if (log)
+      for (const auto& w : weight_warnings(r)) log->push_back("warning: " + w);
     if (log) {
       char buf[256];
       std::snprintf(

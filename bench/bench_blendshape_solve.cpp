@@ -2,7 +2,8 @@
 // a clip of smooth motion with about a quarter of the weights at a bound, 0.3 mm marker noise.
 // Reference in the same run: the plain unconstrained normal-equation solve (LLT of D'D once,
 // then per frame g = D'(y - y0) and one triangular solve pair), the floor for any bounded solver.
-// Single-threaded: nothing here is parallelised. Run: build/bench/bench_blendshape_solve [frames]
+// Single-threaded: nothing here is parallelised.
+// Run: build/bench/bench_blendshape_solve [frames] [rocketbox frames]
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
@@ -13,7 +14,11 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "rigcast/retarget/pipeline.h"
 #include "rigcast/retarget/solve/blendshape_solve.h"
+#include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/character_io.h"
+#include "rigcast/take/take_io.h"
 
 namespace {
 using rigcast::bench::median;
@@ -21,9 +26,79 @@ using rigcast::bench::seconds_since;
 
 }  // namespace
 
+// The headline case: the bundled Rocketbox male (52 ARKit shapes and 15 visemes) with its map
+// and the solver's defaults, smoothing 0.1, on the bundled cheeks take's warped markers played
+// forwards and backwards to `frames`. The reference is the unconstrained normal-equation solve
+// of the same targets, in the same run. Timed: the rig solver's whole solve (semantics and
+// channels included), as retarget's solve_seconds reports it.
+int rocketbox_case(int frames) {
+  const std::string s = RIGCAST_SOURCE_DIR "/samples/";
+  auto map = rigcast::load_correspondence_map(s + "characters/rocketbox_male_08.map.json");
+  auto character = rigcast::load_character(s + "characters/rocketbox_male_08.glb");
+  if (!map.ok() || !character.ok()) return 1;
+  map->solver.set_number("smoothing", 0.1);
+  auto rig = rigcast::retarget_rig(
+      std::make_shared<const rigcast::Character>(std::move(*character)), *map, "");
+  auto take = rigcast::read_take(s + "animface_cheeks.c3d");
+  if (!rig.ok() || !take.ok()) {
+    std::fprintf(stderr, "%s\n",
+                 rig.ok() ? take.status().message().c_str() : rig.status().message().c_str());
+    return 1;
+  }
+  rigcast::AnimationClip clip;
+  rigcast::ClipReport report;
+  Eigen::MatrixXd warped;
+  if (!rigcast::retarget_clip(*rig, *take, "cheeks", clip, report, &warped).ok()) return 1;
+  Eigen::MatrixXd y(warped.rows(), frames);
+  for (int t = 0; t < frames; ++t) {
+    const int lap = t / warped.cols(), at = t % warped.cols();
+    y.col(t) = warped.col(lap % 2 ? warped.cols() - 1 - at : at);
+  }
+  // Reference: the unconstrained solve of every target that moves a point, ridge as the map's.
+  const rigcast::CharacterMesh& mesh = rig->character->meshes[rig->binding.mesh];
+  const Eigen::MatrixXd d = rigcast::surface_deltas(mesh, *rig->map);
+  const Eigen::Map<const Eigen::VectorXd> y0(rig->binding.points.data(),
+                                             rig->binding.points.size());
+  const double tau = d.squaredNorm() / d.cols();
+  Eigen::LLT<Eigen::MatrixXd> llt(d.transpose() * d +
+                                  1e-3 * tau * Eigen::MatrixXd::Identity(d.cols(), d.cols()));
+  const Eigen::MatrixXd dt = d.transpose();
+  std::vector<double> t_ref;
+  Eigen::VectorXd g(d.cols());
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int t = 0; t < frames; ++t) {
+      g.noalias() = dt * (y.col(t) - y0);
+      llt.solveInPlace(g);
+    }
+    t_ref.push_back(seconds_since(t0));
+  }
+  std::vector<double> t_solve;
+  for (int rep = 0; rep < 3; ++rep) {
+    rigcast::AnimationClip c;
+    rigcast::ClipReport r;
+    if (!rig->solver->solve(y, c, r).ok()) return 1;
+    t_solve.push_back(r.solve_seconds);
+    report = r;
+  }
+  const double ref = frames / median(t_ref), fps = frames / median(t_solve);
+  std::printf(
+      "bench_blendshape_solve: Rocketbox male, bundled map, defaults, s = 0.1, %d frames "
+      "(the cheeks take's markers, back and forth), 1 thread\n",
+      frames);
+  std::printf("  reference (unconstrained, %d targets, LLT): %9.0f frames/s\n",
+              static_cast<int>(d.cols()), ref);
+  std::printf(
+      "  rigcast blendshape solve:                 %9.0f frames/s  (%.3fx the reference; "
+      "goal >= 100000)\n      fit RMSE %.3f mm\n",
+      fps, fps / ref, report.fit_rmse_mm);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   Eigen::setNbThreads(1);
   const int frames = argc > 1 ? std::atoi(argv[1]) : 20000;
+  if (int rc = rocketbox_case(argc > 2 ? std::atoi(argv[2]) : 60000); rc) return rc;
   const int markers = 33, targets = 52, reps = 5;
   std::mt19937 rng(1);
   std::normal_distribution<double> normal(0, 1);

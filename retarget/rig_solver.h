@@ -48,6 +48,16 @@ struct ClipReport {
   // Without stabilisation: how far the take's head moves (the largest RMS displacement of the
   // neutral markers under each frame's rigid fit, mm); NaN when the clip was stabilised.
   double head_motion_mm = std::numeric_limits<double>::quiet_NaN();
+  // Solvers with blendshape weights: what the weights look like, beside the fit (a wrong
+  // answer can fit better). NaN (0 for the count) for solvers without weights.
+  double active_per_frame = std::numeric_limits<double>::quiet_NaN();    // mean count > 0.05
+  double at_bound_per_frame = std::numeric_limits<double>::quiet_NaN();  // mean count >= 0.99
+  int at_bound_max = 0;                                                  // most in one frame
+  // Max over frames and antagonist pairs (target_semantics.h) of min(w_a, w_b).
+  double antagonists = std::numeric_limits<double>::quiet_NaN();
+  // On a rig with the ARKit base: the share of all weight on targets that are not ARKit
+  // shapes (visemes, FACS, ...); NaN on other rigs.
+  double compound_share = std::numeric_limits<double>::quiet_NaN();
 };
 
 class RigSolver {

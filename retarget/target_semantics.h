@@ -29,6 +29,7 @@ struct TargetSemantics {
   // cannot see (eyeLook*, tongueOut).
   std::vector<int> compounds;
   std::vector<Antagonist> antagonists;
+  bool resolve_antagonists = true;  // the solvers resolve them (solver.antagonists)
   // K: range alignment (blendshape solver's range_mode): the solve's delta of target k is the
   // rig's times range_scale[k], so its weight 1 is the actor's extreme. Empty or 1 = none.
   Eigen::VectorXd range_scale;

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <unordered_map>
 
@@ -153,7 +155,7 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::ve
   } else if (semantics) {
     *semantics = target_semantics(mesh, d, s.targets, false);
   }
-  if (semantics && set.number("antagonists") == 0) semantics->antagonists.clear();
+  if (semantics) semantics->resolve_antagonists = set.number("antagonists") != 0;
   const Eigen::VectorXd y0 = Eigen::Map<const Eigen::VectorXd>(b.points.data(), b.points.size());
   Eigen::MatrixXd dd = d;
   const int mode = static_cast<int>(set.number("range_mode"));
@@ -175,8 +177,10 @@ void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solv
                                Eigen::MatrixXd& w, ClipReport& report) {
   const bool aligned =
       semantics.range_scale.size() > 0 && (semantics.range_scale.array() != 1.0).any();
-  if (semantics.antagonists.empty() && !aligned) return;
-  resolve_antagonists(semantics.antagonists, w);
+  const bool resolve = semantics.resolve_antagonists && !semantics.antagonists.empty();
+  if (resolve) resolve_antagonists(semantics.antagonists, w);
+  weight_statistics(semantics, w, report);
+  if (!resolve && !aligned) return;
   // The fit of what is written, as the character shows it (its own deltas, not the aligned
   // ones: y0 + D w) against the markers present.
   Eigen::MatrixXd shown = solver.D;
@@ -194,6 +198,33 @@ void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solv
   }
   report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * b.map->mesh_unit_mm;
   report.max_error_mm = mx * b.map->mesh_unit_mm;
+}
+
+void weight_statistics(const TargetSemantics& sem, const Eigen::MatrixXd& w, ClipReport& r) {
+  const Eigen::Index t = w.cols();
+  if (t == 0) return;
+  double active = 0, bound = 0, total = 0, compound = 0, both = 0;
+  int most = 0;
+  for (Eigen::Index f = 0; f < t; ++f) {
+    int at = 0;
+    for (Eigen::Index k = 0; k < w.rows(); ++k) {
+      const double v = w(k, f);
+      active += v > 0.05;
+      at += v >= 0.99;
+      total += std::abs(v);
+      if (sem.arkit_base && static_cast<size_t>(k) < sem.arkit.size() && sem.arkit[k] < 0)
+        compound += std::abs(v);
+    }
+    bound += at;
+    most = std::max(most, at);
+    for (const Antagonist& p : sem.antagonists)
+      both = std::max(both, std::min(w(p.a, f), w(p.b, f)));
+  }
+  r.active_per_frame = active / t;
+  r.at_bound_per_frame = bound / t;
+  r.at_bound_max = most;
+  r.antagonists = both;
+  r.compound_share = sem.arkit_base ? (total > 0 ? compound / total : 0.0) : NAN;
 }
 
 void weight_channels(const RigBinding& b, Eigen::MatrixXd&& w, AnimationClip& clip) {

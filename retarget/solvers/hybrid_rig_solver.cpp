@@ -122,10 +122,11 @@ class HybridRigSolver final : public RigSolver {
       RIGCAST_RETURN_IF_ERROR(blendshape_solve(blend_, residual, w, &wr));
       offsets.noalias() = blend_.D * w;
     }
-    if (!semantics_.antagonists.empty()) {
+    if (semantics_.resolve_antagonists && !semantics_.antagonists.empty()) {
       resolve_antagonists(semantics_.antagonists, w);
       offsets.noalias() = blend_.D * w;
     }
+    weight_statistics(semantics_, w, report);
     report.solve_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // Fit over every marker: skinned neutral + shapes against the targets.

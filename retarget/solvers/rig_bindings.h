@@ -35,6 +35,11 @@ void finish_blendshape_weights(const RigBinding& binding, const BlendshapeSolver
 // same names.
 void weight_channels(const RigBinding& binding, Eigen::MatrixXd&& weights, AnimationClip& clip);
 
+// Fills the report's weight statistics (active, at the bound, antagonists, compound share)
+// from the bound mesh's K x T weights.
+void weight_statistics(const TargetSemantics& semantics, const Eigen::MatrixXd& weights,
+                       ClipReport& report);
+
 // Fills report's fit numbers from mesh-unit values (mm = the map's mesh_unit_mm).
 inline void set_fit(ClipReport& report, double mm, double rmse, double max_error, double jitter,
                     Eigen::Index frames) {

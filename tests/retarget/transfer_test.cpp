@@ -2,6 +2,7 @@
 // markers on one rig and are solved back on it and on another (tests/transfer_eval.h).
 #include <gtest/gtest.h>
 
+#include "rigcast/take/take_io.h"
 #include "test_util.h"
 #include "transfer_eval.h"
 
@@ -70,6 +71,57 @@ TEST(Transfer, CalibratedSelfRetargetStaysExact) {
   ASSERT_TRUE(s.ok()) << s.status().message();
   EXPECT_GE(s->mean_r, 0.97);
   EXPECT_LE(s->mae, 0.01);
+}
+
+}  // namespace
+}  // namespace rigcast
+
+namespace rigcast {
+namespace {
+
+// The report's weight statistics, counted again from the written weights of a real take.
+TEST(WeightStatistics, ReportCountsWhatTheClipHolds) {
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  auto map = load_correspondence_map(s + "characters/rocketbox_male_08.map.json");
+  auto ch = load_character(s + "characters/rocketbox_male_08.glb");
+  ASSERT_TRUE(map.ok() && ch.ok());
+  map->solver.set_number("antagonists", 0);  // so that co-activation can show
+  auto rig = retarget_rig(std::make_shared<const Character>(std::move(*ch)), *map, "");
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  auto take = read_take(s + "animface_cheeks.c3d");
+  ASSERT_TRUE(take.ok());
+  AnimationClip clip;
+  ClipReport rep;
+  ASSERT_TRUE(retarget_clip(*rig, *take, "cheeks", clip, rep).ok());
+  const Eigen::MatrixXd w = transfer::clip_weights(*rig, clip);
+  const CharacterMesh& mesh = rig->character->meshes[rig->binding.mesh];
+  double active = 0, bound = 0, both = 0, other = 0, total = 0;
+  int most = 0;
+  auto row = [&](const char* name) {
+    for (size_t k = 0; k < mesh.targets.size(); ++k)
+      if (mesh.targets[k].name == name) return static_cast<int>(k);
+    return -1;
+  };
+  const int jl = row("AK_24_JawLeft"), jr = row("AK_26_JawRight");
+  for (Eigen::Index f = 0; f < w.cols(); ++f) {
+    int at = 0;
+    for (Eigen::Index k = 0; k < w.rows(); ++k) {
+      active += w(k, f) > 0.05;
+      at += w(k, f) >= 0.99;
+      total += w(k, f);
+      if (mesh.targets[k].name.rfind("AK_", 0) != 0) other += w(k, f);
+    }
+    bound += at;
+    most = std::max(most, at);
+    both = std::max(both, std::min(w(jl, f), w(jr, f)));
+  }
+  EXPECT_NEAR(rep.active_per_frame, active / w.cols(), 1e-12);
+  EXPECT_NEAR(rep.at_bound_per_frame, bound / w.cols(), 1e-12);
+  EXPECT_EQ(rep.at_bound_max, most);
+  EXPECT_GE(rep.antagonists, both);  // every pair counts, jawLeft/Right among them
+  EXPECT_NEAR(rep.compound_share, other / total, 1e-12);
+  EXPECT_EQ(rep.compound_share, 0.0);      // visemes held
+  EXPECT_GT(rep.at_bound_per_frame, 1.0);  // what the README says: 4.2 a frame
 }
 
 }  // namespace
