@@ -65,6 +65,7 @@ struct BatchSummary {
   std::vector<BatchItemReport> items;  // this shard's items, in plan order
   int done = 0, skipped = 0, failed = 0;
   int outputs_written = 0;
+  int reference_solves = 0;  // semantic transfer: clips solved on reference rigs (once a line)
   double seconds = 0;
   std::string report;  // where the JSON report went
 };

@@ -39,6 +39,7 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
     sum.failed += r.status == "failed";
   }
   sum.outputs_written = run.written;
+  sum.reference_solves = run.reference_solves;
   sum.seconds = std::chrono::duration<double>(Clock::now() - run.start).count();
   sum.report = run.report;
 
@@ -47,7 +48,8 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
       {"jobs", jobs},           {"items_total", sum.items.size()},
       {"done", sum.done},       {"skipped", sum.skipped},
       {"failed", sum.failed},   {"outputs_written", sum.outputs_written},
-      {"seconds", sum.seconds}, {"items", json::array()}};
+      {"seconds", sum.seconds}, {"reference_solves", sum.reference_solves},
+      {"items", json::array()}};
   std::ostringstream html;
   html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>rigcast batch report</title>"
           "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"

@@ -39,6 +39,7 @@ struct BatchRun {
   int jobs = 1;                        // threads
   double prepare_seconds = 0;          // from the start until every character was bound
   int written = 0;                     // outputs written
+  int reference_solves = 0;            // clips solved on shared reference rigs
 };
 
 // The sidecar beside an output: its settings hash and its items' results.

@@ -84,7 +84,7 @@ Status check_finite(const MarkerTake& take, const std::string& what) {
 // Loads the bases and characters the items `to_solve` need, each once, and binds every character
 // once per head space its lines need, in parallel over characters.
 void bind_characters(BatchRun& run, const std::vector<int>& to_solve, Bases& bases,
-                     tbb::task_arena& arena) {
+                     tbb::task_arena& arena, ReferenceShare& share) {
   const BatchManifest& m = *run.manifest;
   const BatchPlan& plan = *run.plan;
   std::vector<CharacterData>& chars = run.chars;
@@ -123,7 +123,7 @@ void bind_characters(BatchRun& run, const std::vector<int>& to_solve, Bases& bas
         }
         head = &b->stabilization;
       }
-      d.rigs.emplace(space, retarget_rig(d.character, *d.map, "", head));
+      d.rigs.emplace(space, retarget_rig(d.character, *d.map, "", head, &share));
     }
   };
   arena.execute([&] {
@@ -150,7 +150,12 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
 
   Bases bases;
   tbb::task_arena arena(jobs);
-  bind_characters(run, to_solve, bases, arena);
+  // Semantic transfer: a reference rig is bound once, and each line solved on it once, for
+  // all the characters that name it; a line's shared solve goes when its last item is done.
+  ReferenceShare share;
+  bind_characters(run, to_solve, bases, arena, share);
+  std::vector<std::atomic<int>> line_left(m.lines.size());
+  for (int i : to_solve) ++line_left[plan.items[i].line];
 
   run.prepare_seconds = std::chrono::duration<double>(Clock::now() - run.start).count();
   // Solve items in plan order; the thread finishing an output's last item writes it.
@@ -189,7 +194,8 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
       if (!take.ok()) return take.status();
       RIGCAST_RETURN_IF_ERROR(check_finite(*take, l.params));
     }
-    Status s = retarget_clip(*rig, std::move(*take), l.name, clip, rep, sheet ? &warped : nullptr);
+    Status s =
+        retarget_clip(*rig, std::move(*take), l.name, clip, rep, sheet ? &warped : nullptr, &share);
     if (!s.ok()) return InvalidInput((l.take.empty() ? l.params : l.take) + ": " + s.message());
     s = clip.Validate();
     if (!s.ok())
@@ -264,6 +270,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
                       r.character + ": " + s.message();
             clips[i] = AnimationClip{};
           }
+          if (--line_left[plan.items[i].line] == 0) share.forget(m.lines[plan.items[i].line].name);
           progress.tick(!s.ok());
           if (--remaining[plan.items[i].output] == 0) write_output(plan.items[i].output);
         }
@@ -272,6 +279,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
   });
 
   run.written = written;
+  run.reference_solves = share.clips_solved();
 }
 
 }  // namespace rigcast::batch_detail

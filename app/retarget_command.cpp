@@ -211,7 +211,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   nlohmann::json rep;
   rep["character"] = o.character;
   rep["map"] = o.map;
-  rep["solver"] = rig->solver->type();
+  rep["solver"] = rig->solver_type();
   rep["clips"] = nlohmann::json::array();
   for (const ClipReport& r : reports) {
     rep["clips"].push_back({{"name", r.name},
@@ -244,7 +244,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     const std::string html = std::filesystem::path(o.report).replace_extension(".html").string();
     for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, html));
     RIGCAST_RETURN_IF_ERROR(
-        write_text_atomic(html, retarget_report_html(o, rig->solver->type(), reports, previews)));
+        write_text_atomic(html, retarget_report_html(o, rig->solver_type(), reports, previews)));
   }
   if (log) log->push_back(o.out + ": " + std::to_string(clips.size()) + " animation(s)");
   return Status::Ok();

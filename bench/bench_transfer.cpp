@@ -56,5 +56,25 @@ int main(int argc, char** argv) {
       }
     }
   }
+  std::printf("-- semantic transfer: solved on the reference, copied by ARKit name\n");
+  std::printf("%-16s %-16s %-16s %6s %6s %6s %6s %6s %6s %7s\n", "source", "reference", "target",
+              "shapes", "r", "MAE", "jaw r", "antag", "bnd/f", "fit mm");
+  for (const auto& s : rigs)
+    for (const auto& ref : rigs)
+      for (const auto& t : rigs) {
+        if (ref.name == t.name || ref.name == s.name) continue;
+        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, false, ref};
+        auto score = transfer::run(c, truth, rate);
+        if (!score.ok()) {
+          std::printf("%-16s %-16s %-16s error: %s\n", s.name.c_str(), ref.name.c_str(),
+                      t.name.c_str(), score.status().message().c_str());
+          continue;
+        }
+        const auto& r = *score;
+        std::printf("%-16s %-16s %-16s %6d %6.3f %6.3f %6.3f %6.3f %6.2f %7.2f\n", s.name.c_str(),
+                    ref.name.c_str(), t.name.c_str(), r.shapes, r.mean_r, r.mae, r.jaw_r,
+                    r.antagonists, r.at_bound_mean, r.fit_rmse_mm);
+        std::fflush(stdout);
+      }
   return 0;
 }

@@ -7,6 +7,7 @@
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/core/byte_source.h"
 #include "rigcast/retarget/rig_solver.h"
+#include "rigcast/rig/arkit_names.h"
 
 namespace rigcast {
 namespace {
@@ -48,6 +49,35 @@ class Reader {
   std::string file_;
 };
 
+// "reference": the semantic-transfer source (see correspondence_map.h).
+Status parse_reference(const nlohmann::json& ref, Reader& r, ReferenceRig& out) {
+  if (!ref.is_object()) return r.error("reference", "an object", ref);
+  for (auto it = ref.begin(); it != ref.end(); ++it)
+    if (it.key() != "character" && it.key() != "map" && it.key() != "multipliers" &&
+        it.key() != "offsets")
+      return r.error("reference." + it.key(),
+                     "one of the fields character, map, multipliers, offsets", it.value());
+  RIGCAST_RETURN_IF_ERROR(
+      r.string(ref.value("character", nlohmann::json()), "reference.character", out.character));
+  RIGCAST_RETURN_IF_ERROR(r.string(ref.value("map", nlohmann::json()), "reference.map", out.map));
+  for (const char* field : {"multipliers", "offsets"}) {
+    if (!ref.contains(field)) continue;
+    const std::string f = std::string("reference.") + field;
+    if (!ref[field].is_object())
+      return r.error(f, "an object of numbers by ARKit name", ref[field]);
+    auto& values = std::string(field) == "multipliers" ? out.multipliers : out.offsets;
+    for (auto it = ref[field].begin(); it != ref[field].end(); ++it) {
+      if (arkit_match(it.key()).index < 0)
+        return r.error(f + "." + it.key(), "an ARKit shape name (jawOpen, mouthSmileLeft, ...)",
+                       nlohmann::json(it.key()));
+      double v = 0;
+      RIGCAST_RETURN_IF_ERROR(r.number(it.value(), f + "." + it.key(), v));
+      values[it.key()] = v;
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 std::string CorrespondenceMap::mesh_target(const std::string& name) const {
@@ -59,6 +89,13 @@ std::string CorrespondenceMap::neutral_take_path() const {
   if (neutral_take.empty()) return {};
   const std::filesystem::path p(neutral_take);
   if (p.is_absolute() || file.empty()) return neutral_take;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+std::string CorrespondenceMap::resolve(const std::string& path) const {
+  if (path.empty()) return {};
+  const std::filesystem::path p(path);
+  if (p.is_absolute() || file.empty()) return path;
   return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
 }
 
@@ -181,6 +218,8 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
       m.target_names[it.key()] = v;
     }
   }
+  if (j.contains("reference"))
+    RIGCAST_RETURN_IF_ERROR(parse_reference(j["reference"], r, m.reference));
   m.document = std::move(j);
   return m;
 }
@@ -268,6 +307,14 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
     j["target_names"] = m.target_names;
   else
     j.erase("target_names");
+  if (!m.reference.empty()) {
+    nlohmann::json ref = {{"character", m.reference.character}, {"map", m.reference.map}};
+    if (!m.reference.multipliers.empty()) ref["multipliers"] = m.reference.multipliers;
+    if (!m.reference.offsets.empty()) ref["offsets"] = m.reference.offsets;
+    j["reference"] = ref;
+  } else {
+    j.erase("reference");
+  }
   return j;
 }
 

@@ -17,8 +17,18 @@
 //   "rbf": {"kernel": "linear", "shape": 0, "lambda": 0},  // linear|cubic|gaussian|multiquadric
 //   "solver": {"type": "blendshape", "targets": ["jawOpen", ...], "l2": 0, "l1": 0,
 //              "smoothing": 0, "bounds": {"jawOpen": [0, 1]}, "fixed": {"eyeBlink_L": 0}},
-//   "target_names": {"jawOpen": "AK_25_JawOpen"}      // optional remapping: map name -> mesh name
+//   "target_names": {"jawOpen": "AK_25_JawOpen"},     // optional remapping: map name -> mesh name
+//   "reference": {"character": "ref.glb",             // optional: semantic transfer (below)
+//                 "map": "ref.map.json",              // relative to this map's folder
+//                 "multipliers": {"jawOpen": 1.2},    // optional, by ARKit name: w = m w_ref + o,
+//                 "offsets": {"mouthClose": -0.05}}   // then clamped to [0, 1]
 // }
+//
+// Semantic transfer: with a "reference", a take is solved once on the reference character (a
+// blendshape solve with the reference map) and its ARKit weights are copied by name to this
+// character's ARKit targets (sides of split shapes take the shape's weight; a split reference
+// gives the mean of its sides), as Audio2Face drives many characters from one solve. Targets
+// that are not ARKit shapes stay at 0. Without it the character is its own reference.
 //
 // Which keys "solver" may hold, their types, defaults and ranges, is what the registered solvers
 // declare (rig_solver.h; `rigcast map schema --json` prints it). The "bone" and "hybrid" solvers
@@ -51,6 +61,12 @@ struct MarkerCorrespondence {
   Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
 };
 
+struct ReferenceRig {
+  std::string character, map;                          // as written (relative to the map's folder)
+  std::map<std::string, double> multipliers, offsets;  // by ARKit name (arkit_names.h)
+  bool empty() const { return character.empty(); }
+};
+
 struct CorrespondenceMap {
   std::string mesh;  // name, or a decimal index
   double mesh_unit_mm = 1.0;
@@ -67,6 +83,7 @@ struct CorrespondenceMap {
   // "joints", ...).
   SolverSettings solver = default_solver_settings();
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
+  ReferenceRig reference;                           // empty: the character is its own
   nlohmann::json document;  // the file as read: unknown fields survive a save
   std::string file;         // where it was read from (for relative paths and messages)
 
@@ -74,6 +91,8 @@ struct CorrespondenceMap {
   std::string mesh_target(const std::string& name) const;
   // neutral_take resolved against the map's folder.
   std::string neutral_take_path() const;
+  // A path of the map's (reference.character, ...) resolved against the map's folder.
+  std::string resolve(const std::string& path) const;
 };
 
 // Errors name the file and the field: "map.json: markers[3].vertex: expected an integer >= 0".

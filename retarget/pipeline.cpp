@@ -1,10 +1,13 @@
 #include "rigcast/retarget/pipeline.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 
+#include "rigcast/retarget/solvers/rig_bindings.h"
 #include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/arkit_names.h"
 #include "rigcast/rig/character_io.h"
 #include "rigcast/take/rigid_fit.h"
 #include "rigcast/take/take_io.h"
@@ -104,11 +107,15 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
 
 namespace {
 Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space);
+Status bind_reference(RetargetRig& rig, const StabilizeSettings* head_space, ReferenceShare* share);
+Status copy_from_reference(const RetargetRig& rig, MarkerTake take, const std::string& name,
+                           const Eigen::MatrixXd& targets, AnimationClip& clip, ClipReport& report,
+                           ReferenceShare* share);
 }  // namespace
 
 Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                                    CorrespondenceMap map, const std::string& solver_type,
-                                   const StabilizeSettings* head_space) {
+                                   const StabilizeSettings* head_space, ReferenceShare* share) {
   RetargetRig rig;
   rig.head_space = head_space && !head_space->stable_markers.empty();
   rig.character = std::move(character);
@@ -166,6 +173,10 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   rig.binding.map = rig.map.get();
   rig.binding.mesh = *mesh;
   rig.binding.points = *q;
+  if (!m.reference.empty()) {
+    RIGCAST_RETURN_IF_ERROR(bind_reference(rig, head_space, share));
+    return rig;
+  }
   if (m.solver.number("range_mode") > 0) RIGCAST_RETURN_IF_ERROR(range_of_motion(rig, head_space));
   auto solver = make_rig_solver(m.solver_type, rig.binding);
   if (!solver.ok()) return solver.status();
@@ -235,10 +246,158 @@ Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space) {
   return Status::Ok();
 }
 
+// Semantic transfer: the map's reference character bound to the reference map (a blendshape
+// solve; a reference of its own is refused), and which ARKit shape each target copies.
+Status bind_reference(RetargetRig& rig, const StabilizeSettings* head_space,
+                      ReferenceShare* share) {
+  const CorrespondenceMap& m = *rig.map;
+  const std::string char_path = m.resolve(m.reference.character);
+  const std::string map_path = m.resolve(m.reference.map);
+  auto bind = [&]() -> Expected<RetargetRig> {
+    auto ref_char = load_character(char_path);
+    if (!ref_char.ok())
+      return InvalidInput(m.file + ": reference.character: " + ref_char.status().message());
+    auto ref_map = load_correspondence_map(map_path);
+    if (!ref_map.ok())
+      return InvalidInput(m.file + ": reference.map: " + ref_map.status().message());
+    if (!ref_map->reference.empty())
+      return InvalidInput(m.file + ": reference.map: expected a map without a reference of its " +
+                          "own, found " + map_path + " naming " + ref_map->reference.character);
+    auto ref = retarget_rig(std::make_shared<const Character>(std::move(*ref_char)),
+                            std::move(*ref_map), "blendshape", head_space);
+    if (!ref.ok()) return InvalidInput(m.file + ": reference: " + ref.status().message());
+    return std::move(*ref);
+  };
+  if (share) {
+    auto shared = share->rig(char_path, map_path, head_space, bind);
+    if (!shared.ok()) return shared.status();
+    rig.reference = *shared;
+  } else {
+    auto ref = bind();
+    if (!ref.ok()) return ref.status();
+    rig.reference = std::make_shared<const RetargetRig>(std::move(*ref));
+  }
+  const CharacterMesh& mesh = rig.character->meshes[rig.binding.mesh];
+  const int k = static_cast<int>(mesh.targets.size());
+  rig.copy_shape.assign(k, -1);
+  rig.copy_multiplier = Eigen::VectorXd::Ones(k);
+  rig.copy_offset = Eigen::VectorXd::Zero(k);
+  auto by_shape = [](const std::map<std::string, double>& by_name, int shape, double otherwise) {
+    for (const auto& [name, v] : by_name)
+      if (arkit_match(name).index == shape) return v;
+    return otherwise;
+  };
+  int copied = 0;
+  for (int i = 0; i < k; ++i) {
+    const int a = arkit_match(m.mesh_target(mesh.targets[i].name)).index;
+    rig.copy_shape[i] = a;
+    if (a < 0) continue;
+    ++copied;
+    rig.copy_multiplier[i] = by_shape(m.reference.multipliers, a, 1.0);
+    rig.copy_offset[i] = by_shape(m.reference.offsets, a, 0.0);
+  }
+  if (copied == 0)
+    return InvalidInput(m.file + ": reference: expected ARKit targets on mesh '" + mesh.name +
+                        "' to copy the reference's weights to, found none");
+  rig.copy_deltas = surface_deltas(mesh, m);
+  std::vector<int> all(k);
+  for (int i = 0; i < k; ++i) all[i] = i;
+  rig.copy_semantics = target_semantics(mesh, rig.copy_deltas, all, false);
+  return Status::Ok();
+}
+
+// A solved clip's weights as the 52 ARKit curves (52 x T; NaN rows where the reference has no
+// such shape): the bound mesh's channel, the sides of split shapes averaged.
+Eigen::MatrixXd arkit_curves(const RetargetRig& ref, const AnimationClip& clip) {
+  const CharacterMesh& mesh = ref.character->meshes[ref.binding.mesh];
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(mesh.targets.size(), clip.frames);
+  for (const auto& ch : clip.weights)
+    if (std::find(mesh.nodes.begin(), mesh.nodes.end(), ch.node) != mesh.nodes.end()) {
+      w = ch.values;
+      break;
+    }
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(kArkitShapes, clip.frames);
+  Eigen::VectorXi count = Eigen::VectorXi::Zero(kArkitShapes);
+  for (size_t i = 0; i < mesh.targets.size(); ++i) {
+    const int a = arkit_match(ref.map->mesh_target(mesh.targets[i].name)).index;
+    if (a < 0) continue;
+    out.row(a) += w.row(i);
+    ++count[a];
+  }
+  for (int a = 0; a < kArkitShapes; ++a) {
+    if (count[a] > 1) out.row(a) /= count[a];
+    if (count[a] == 0) out.row(a).setConstant(std::nan(""));
+  }
+  return out;
+}
+
+// The clip through the reference, copied onto rig's targets; fit and weight statistics against
+// `targets` (rig's own warped markers).
+Status copy_from_reference(const RetargetRig& rig, MarkerTake take, const std::string& name,
+                           const Eigen::MatrixXd& targets, AnimationClip& clip, ClipReport& report,
+                           ReferenceShare* share) {
+  auto solve = [&]() -> Expected<ReferenceShare::Clip> {
+    AnimationClip ref_clip;
+    ReferenceShare::Clip out;
+    RIGCAST_RETURN_IF_ERROR(
+        retarget_clip(*rig.reference, std::move(take), name, ref_clip, out.report));
+    out.curves = arkit_curves(*rig.reference, ref_clip);
+    return out;
+  };
+  std::shared_ptr<const ReferenceShare::Clip> solved;
+  if (share) {
+    auto c = share->clip(rig.reference.get(), name, solve);
+    if (!c.ok()) return c.status();
+    solved = *c;
+  } else {
+    auto c = solve();
+    if (!c.ok()) return c.status();
+    solved = std::make_shared<const ReferenceShare::Clip>(std::move(*c));
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::MatrixXd& curves = solved->curves;
+  const ClipReport& ref_report = solved->report;
+  const Eigen::Index k = static_cast<Eigen::Index>(rig.copy_shape.size()), t = curves.cols();
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, t);
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const int a = rig.copy_shape[i];
+    if (a < 0 || t == 0 || !std::isfinite(curves(a, 0))) continue;
+    w.row(i) = (rig.copy_multiplier[i] * curves.row(a).array() + rig.copy_offset[i])
+                   .cwiseMax(0.0)
+                   .cwiseMin(1.0)
+                   .matrix();
+  }
+  double sum = 0, mx = 0;
+  long count = 0;
+  const Eigen::Map<const Eigen::VectorXd> y0(rig.binding.points.data(), rig.binding.points.size());
+  for (Eigen::Index f = 0; f < t; ++f) {
+    const Eigen::VectorXd p = y0 + rig.copy_deltas * w.col(f);
+    for (Eigen::Index i = 0; i + 2 < targets.rows(); i += 3) {
+      const Eigen::Vector3d y = targets.block<3, 1>(i, f);
+      if (y.hasNaN()) continue;
+      const double e = (y - p.segment<3>(i)).norm();
+      sum += e * e, mx = std::max(mx, e), ++count;
+    }
+  }
+  const double mm = rig.map->mesh_unit_mm;
+  report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * mm;
+  report.max_error_mm = mx * mm;
+  report.jitter = ref_report.jitter;
+  weight_statistics(rig.copy_semantics, w, report);
+  weight_channels(rig.binding, std::move(w), clip);
+  report.solve_seconds =
+      ref_report.solve_seconds +
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
-                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped) {
+                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped,
+                     ReferenceShare* share) {
+  MarkerTake original;  // semantic transfer: the reference stabilises and orders its own
+  if (rig.reference) original = take;
   auto warped_take = warped_markers(rig, take, name);
   if (!warped_take.ok()) return warped_take.status();
   Eigen::MatrixXd targets = std::move(*warped_take);
@@ -256,11 +415,84 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   take = MarkerTake{};  // the targets hold what the solve needs: keep peak memory down
   report = ClipReport{};
   report.name = name;
-  RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
+  if (rig.reference)
+    RIGCAST_RETURN_IF_ERROR(
+        copy_from_reference(rig, std::move(original), name, targets, clip, report, share));
+  else
+    RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
   report.frames = static_cast<int>(t);
   if (positions.cols() > 0) report.head_motion_mm = head_motion_mm(rig.source_neutral, positions);
   if (warped) *warped = std::move(targets);
   return Status::Ok();
+}
+
+}  // namespace rigcast
+
+namespace rigcast {
+
+struct ReferenceShare::Pending {
+  std::mutex mu;
+  bool done = false;
+  Expected<std::shared_ptr<const RetargetRig>> rig = InvalidInput("not bound");
+  Expected<std::shared_ptr<const Clip>> clip = InvalidInput("not solved");
+};
+
+Expected<std::shared_ptr<const RetargetRig>> ReferenceShare::rig(
+    const std::string& character, const std::string& map, const StabilizeSettings* head_space,
+    const std::function<Expected<RetargetRig>()>& bind) {
+  char space[32];
+  std::snprintf(space, sizeof space, "%p", static_cast<const void*>(head_space));
+  const std::string key = character + "\n" + map + "\n" + space;
+  std::shared_ptr<Pending> p;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto& slot = rigs_[key];
+    if (!slot) slot = std::make_shared<Pending>();
+    p = slot;
+  }
+  std::lock_guard<std::mutex> lock(p->mu);
+  if (!p->done) {
+    auto r = bind();
+    ++rigs_bound_;
+    if (r.ok())
+      p->rig = std::shared_ptr<const RetargetRig>(std::make_shared<RetargetRig>(std::move(*r)));
+    else
+      p->rig = r.status();
+    p->done = true;
+  }
+  return p->rig;
+}
+
+Expected<std::shared_ptr<const ReferenceShare::Clip>> ReferenceShare::clip(
+    const RetargetRig* reference, const std::string& name,
+    const std::function<Expected<Clip>()>& solve) {
+  char ref[32];
+  std::snprintf(ref, sizeof ref, "%p", static_cast<const void*>(reference));
+  const std::string key = name + "\n" + ref;
+  std::shared_ptr<Pending> p;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto& slot = clips_[key];
+    if (!slot) slot = std::make_shared<Pending>();
+    p = slot;
+  }
+  std::lock_guard<std::mutex> lock(p->mu);
+  if (!p->done) {
+    auto c = solve();
+    ++clips_solved_;
+    if (c.ok())
+      p->clip = std::shared_ptr<const Clip>(std::make_shared<Clip>(std::move(*c)));
+    else
+      p->clip = c.status();
+    p->done = true;
+  }
+  return p->clip;
+}
+
+void ReferenceShare::forget(const std::string& name) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto it = clips_.begin(); it != clips_.end();)
+    it = it->first.compare(0, name.size() + 1, name + "\n") == 0 ? clips_.erase(it) : std::next(it);
 }
 
 }  // namespace rigcast

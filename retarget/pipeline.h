@@ -2,7 +2,11 @@
 // prepared once), then each clip stabilised, warped into the character and solved.
 #pragma once
 
+#include <atomic>
+#include <functional>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -10,6 +14,7 @@
 #include "rigcast/retarget/correspondence_map.h"
 #include "rigcast/retarget/rbf_warp.h"
 #include "rigcast/retarget/rig_solver.h"
+#include "rigcast/retarget/target_semantics.h"
 #include "rigcast/rig/animation_clip.h"
 #include "rigcast/rig/character.h"
 #include "rigcast/take/marker_take.h"
@@ -30,7 +35,21 @@ struct RetargetRig {
   Eigen::Matrix3Xd stable_reference;  // 3 x S, mm: the neutral frame's stable markers
   std::vector<std::string> stable;    // markers clips are stabilised on (empty = none)
   bool head_space = false;            // clips come stabilised (a PCA basis's head space)
+  // Semantic transfer (the map's "reference"): the reference character bound to its map solves
+  // each clip; its ARKit weights are copied by name. Then `solver` is null and, per target of
+  // the bound mesh, copy_shape is the ARKit shape it takes (-1: none, held at 0) with its
+  // multiplier and offset; copy_deltas (3N x K, mesh units) give the fit.
+  std::shared_ptr<const RetargetRig> reference;
+  std::vector<int> copy_shape;
+  Eigen::VectorXd copy_multiplier, copy_offset;
+  Eigen::MatrixXd copy_deltas;
+  TargetSemantics copy_semantics;  // for the report's weight statistics
+
+  // The solver's type, or "reference" for semantic transfer.
+  std::string solver_type() const { return solver ? solver->type() : "reference"; }
 };
+
+class ReferenceShare;
 
 // Loads the character and map and binds them (solver_type empty = the map's). With
 // `head_space` (a PCA basis's stabilisation), the neutral take is brought into the basis's head
@@ -41,16 +60,50 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
 // The same from a loaded character and map: `rigcast batch` loads a character once and binds it
 // twice when it has both captured and PCA lines (two head spaces), and edits the map's solver
 // settings from its manifest.
+// With `share`, a map's reference rig is bound once for every character that names it.
 Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                                    CorrespondenceMap map, const std::string& solver_type,
-                                   const StabilizeSettings* head_space = nullptr);
+                                   const StabilizeSettings* head_space = nullptr,
+                                   ReferenceShare* share = nullptr);
 
 // One clip: the take's map markers, stabilised onto the neutral frame when the map says so,
 // warped into the mesh and solved. `take` keeps its own markers; missing ones are gaps. Taken
 // by value: it is stabilised and reordered in place (move it in when it is not needed after).
 // With `warped`, it also gets the warped markers the solve fitted (3N x T, mesh space, NaN =
 // missing): what a preview draws on the face.
+// With `share` and a reference rig, the clip is solved on the reference once for every
+// character that names it: `name` identifies the clip (a batch line's name).
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
-                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped = nullptr);
+                     AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped = nullptr,
+                     ReferenceShare* share = nullptr);
+
+// The work semantic transfer shares across characters (rigcast batch: hundreds of characters
+// naming one reference): each reference rig bound once, each clip solved on it once. Safe to
+// use from many threads.
+class ReferenceShare {
+ public:
+  struct Clip {
+    Eigen::MatrixXd curves;  // 52 x T ARKit weights (NaN rows: shapes the reference lacks)
+    ClipReport report;       // the reference's solve
+  };
+  // The reference rig for (character, map) files in `head_space`; bound by `bind` the first
+  // time.
+  Expected<std::shared_ptr<const RetargetRig>> rig(
+      const std::string& character, const std::string& map, const StabilizeSettings* head_space,
+      const std::function<Expected<RetargetRig>()>& bind);
+  // Clip `name` on `reference`, solved by `solve` the first time.
+  Expected<std::shared_ptr<const Clip>> clip(const RetargetRig* reference, const std::string& name,
+                                             const std::function<Expected<Clip>()>& solve);
+  // Drops the clips named `name` (every character that needs them has them).
+  void forget(const std::string& name);
+  int rigs_bound() const { return rigs_bound_; }      // reference rigs bound so far
+  int clips_solved() const { return clips_solved_; }  // clips solved on them so far
+
+ private:
+  struct Pending;
+  std::mutex mu_;
+  std::map<std::string, std::shared_ptr<Pending>> rigs_, clips_;
+  std::atomic<int> rigs_bound_{0}, clips_solved_{0};
+};
 
 }  // namespace rigcast

@@ -167,6 +167,9 @@ struct Case {
   // A range-of-motion take (range_of_motion_curves) on the source calibrates the target's map
   // (solver.range_takes, range_mode 2); otherwise the map's default (its neutral take, mode 1).
   bool calibrate = false;
+  // Semantic transfer: solve on this rig (its map made like the target's) and copy the weights
+  // to the target by ARKit name (the map's "reference"); empty name = the target itself.
+  Rig reference;
 };
 
 inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double rate) {
@@ -232,6 +235,13 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   if (c.calibrate) {
     dmap->solver.set_names("range_takes", {rom_take});
     dmap->solver.set_number("range_mode", 2);
+  }
+  if (!c.reference.name.empty()) {
+    const std::string ref_map =
+        c.dir + "/" + c.source.name + "_to_" + c.reference.name + ".ref.map.json";
+    RIGCAST_RETURN_IF_ERROR(init(c.reference, virtual_take, ref_map));
+    dmap->reference.character = fs::absolute(c.reference.file).string();
+    dmap->reference.map = fs::absolute(ref_map).string();
   }
   auto rig = retarget_rig(std::make_shared<const Character>(std::move(*dst_char)), *dmap, "");
   if (!rig.ok()) return rig.status();

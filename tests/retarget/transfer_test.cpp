@@ -126,3 +126,66 @@ TEST(WeightStatistics, ReportCountsWhatTheClipHolds) {
 
 }  // namespace
 }  // namespace rigcast
+
+namespace rigcast {
+namespace {
+
+// Semantic transfer onto the character itself is the direct solve's ARKit weights, the
+// visemes at 0; multipliers and offsets apply by ARKit name and clamp to [0, 1].
+TEST(SemanticTransfer, CopyByNameFromAReference) {
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  const std::string glb = s + "characters/rocketbox_male_08.glb";
+  auto map = load_correspondence_map(s + "characters/rocketbox_male_08.map.json");
+  ASSERT_TRUE(map.ok());
+  map->neutral_take = s + "animface_cheeks.c3d";
+  ASSERT_TRUE(save_correspondence_map(*map, dir.file("direct.map.json")).ok());
+  CorrespondenceMap copy = *map;
+  copy.reference.character = glb;
+  copy.reference.map = dir.file("direct.map.json");
+  copy.reference.multipliers = {{"jawOpen", 0.5}};
+  copy.reference.offsets = {{"mouthClose", 2.0}};
+  ASSERT_TRUE(save_correspondence_map(copy, dir.file("copy.map.json")).ok());
+  auto direct = retarget_rig(glb, "", dir.file("direct.map.json"), "");
+  auto copied = retarget_rig(glb, "", dir.file("copy.map.json"), "");
+  ASSERT_TRUE(direct.ok()) << direct.status().message();
+  ASSERT_TRUE(copied.ok()) << copied.status().message();
+  EXPECT_EQ(copied->solver_type(), "reference");
+  auto take = read_take(s + "animface_cheeks.c3d");
+  ASSERT_TRUE(take.ok());
+  AnimationClip a, b;
+  ClipReport ra, rb;
+  ASSERT_TRUE(retarget_clip(*direct, *take, "cheeks", a, ra).ok());
+  ASSERT_TRUE(retarget_clip(*copied, *take, "cheeks", b, rb).ok());
+  const Eigen::MatrixXd wa = transfer::clip_weights(*direct, a);
+  const Eigen::MatrixXd wb = transfer::clip_weights(*copied, b);
+  const CharacterMesh& mesh = direct->character->meshes[direct->binding.mesh];
+  for (size_t k = 0; k < mesh.targets.size(); ++k) {
+    const std::string& n = mesh.targets[k].name;
+    const double diff = (wb.row(k) - wa.row(k)).cwiseAbs().maxCoeff();
+    if (n == "AK_25_JawOpen")
+      EXPECT_NEAR((wb.row(k) - 0.5 * wa.row(k)).cwiseAbs().maxCoeff(), 0, 1e-12);
+    else if (n == "AK_27_MouthClose")
+      EXPECT_EQ(wb.row(k).minCoeff(), 1.0);  // + 2, clamped
+    else if (n.rfind("AK_", 0) == 0)
+      EXPECT_LT(diff, 1e-12) << n;
+    else
+      EXPECT_EQ(wb.row(k).cwiseAbs().maxCoeff(), 0.0) << n;
+  }
+  // The map round trip keeps the reference; names must be ARKit's.
+  auto back = load_correspondence_map(dir.file("copy.map.json"));
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->reference.map, dir.file("direct.map.json"));
+  EXPECT_EQ(back->reference.multipliers.at("jawOpen"), 0.5);
+  nlohmann::json j = correspondence_map_json(*back);
+  j["reference"]["multipliers"] = {{"AA_VI_10_aa", 1.0}};
+  auto bad = parse_correspondence_map(j.dump(), "m.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("m.json: reference.multipliers.AA_VI_10_aa: expected an "
+                                        "ARKit shape name"),
+            std::string::npos)
+      << bad.status().message();
+}
+
+}  // namespace
+}  // namespace rigcast
