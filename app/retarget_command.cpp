@@ -73,8 +73,9 @@ std::vector<std::string> weight_warnings(const ClipReport& r) {
   char buf[256];
   if (r.at_bound_per_frame > 1.0) {
     std::snprintf(buf, sizeof buf,
-                  "%s: %.1f weights a frame at the upper bound (at most %d): the character's "
-                  "shapes move less than the actor; align their ranges (solver.range_mode)",
+                  "%s: %.1f weights a frame pinned at 1 (at most %d): the character's shapes "
+                  "move the markers less than the actor's face does (solver.range_mode 1 "
+                  "rescales them; look at the contact sheet)",
                   r.name.c_str(), r.at_bound_per_frame, r.at_bound_max);
     out.push_back(buf);
   }
@@ -91,7 +92,8 @@ std::vector<std::string> weight_warnings(const ClipReport& r) {
                   r.name.c_str(), 100 * r.compound_share);
     out.push_back(buf);
   }
-  if (r.active_per_frame > 15) {
+  // Speech on an ARKit rig keeps 10 to 20 shapes above 0.05; beyond 25 the motion is smeared.
+  if (r.active_per_frame > 25) {
     std::snprintf(buf, sizeof buf,
                   "%s: %.0f shapes active in an average frame: the solve spreads the motion; "
                   "raise solver.l1",
