@@ -437,55 +437,58 @@ struct ReferenceShare::Pending {
   Expected<std::shared_ptr<const Clip>> clip = InvalidInput("not solved");
 };
 
+// The table's entry for `key`, made on first use; its own mutex then guards the work, so
+// different keys are bound and solved in parallel.
+std::shared_ptr<ReferenceShare::Pending> ReferenceShare::slot(
+    std::map<std::string, std::shared_ptr<Pending>>& table, const std::string& key) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto& p = table[key];
+  if (!p) p = std::make_shared<Pending>();
+  return p;
+}
+
+namespace {
+
+// Runs `work` once for the entry (under its mutex) and keeps its result as a shared const
+// value, or its error; every later caller gets the same.
+template <class T, class Work>
+void once(std::mutex& mu, bool& done, Expected<std::shared_ptr<const T>>& result,
+          std::atomic<int>& counter, const Work& work) {
+  std::lock_guard<std::mutex> lock(mu);
+  if (done) return;
+  auto r = work();
+  ++counter;
+  if (r.ok())
+    result = std::shared_ptr<const T>(std::make_shared<T>(std::move(*r)));
+  else
+    result = r.status();
+  done = true;
+}
+
+std::string pointer_text(const void* p) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%p", p);
+  return buf;
+}
+
+}  // namespace
+
 Expected<std::shared_ptr<const RetargetRig>> ReferenceShare::rig(
     const std::string& character, const std::string& map, const StabilizeSettings* head_space,
     const std::function<Expected<RetargetRig>()>& bind) {
-  char space[32];
-  std::snprintf(space, sizeof space, "%p", static_cast<const void*>(head_space));
-  const std::string key = character + "\n" + map + "\n" + space;
-  std::shared_ptr<Pending> p;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    auto& slot = rigs_[key];
-    if (!slot) slot = std::make_shared<Pending>();
-    p = slot;
-  }
+  const std::shared_ptr<Pending> p =
+      slot(rigs_, character + "\n" + map + "\n" + pointer_text(head_space));
+  once(p->mu, p->done, p->rig, rigs_bound_, bind);
   std::lock_guard<std::mutex> lock(p->mu);
-  if (!p->done) {
-    auto r = bind();
-    ++rigs_bound_;
-    if (r.ok())
-      p->rig = std::shared_ptr<const RetargetRig>(std::make_shared<RetargetRig>(std::move(*r)));
-    else
-      p->rig = r.status();
-    p->done = true;
-  }
   return p->rig;
 }
 
 Expected<std::shared_ptr<const ReferenceShare::Clip>> ReferenceShare::clip(
     const RetargetRig* reference, const std::string& name,
     const std::function<Expected<Clip>()>& solve) {
-  char ref[32];
-  std::snprintf(ref, sizeof ref, "%p", static_cast<const void*>(reference));
-  const std::string key = name + "\n" + ref;
-  std::shared_ptr<Pending> p;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    auto& slot = clips_[key];
-    if (!slot) slot = std::make_shared<Pending>();
-    p = slot;
-  }
+  const std::shared_ptr<Pending> p = slot(clips_, name + "\n" + pointer_text(reference));
+  once(p->mu, p->done, p->clip, clips_solved_, solve);
   std::lock_guard<std::mutex> lock(p->mu);
-  if (!p->done) {
-    auto c = solve();
-    ++clips_solved_;
-    if (c.ok())
-      p->clip = std::shared_ptr<const Clip>(std::make_shared<Clip>(std::move(*c)));
-    else
-      p->clip = c.status();
-    p->done = true;
-  }
   return p->clip;
 }
 

@@ -101,6 +101,8 @@ class ReferenceShare {
 
  private:
   struct Pending;
+  std::shared_ptr<Pending> slot(std::map<std::string, std::shared_ptr<Pending>>& table,
+                                const std::string& key);
   std::mutex mu_;
   std::map<std::string, std::shared_ptr<Pending>> rigs_, clips_;
   std::atomic<int> rigs_bound_{0}, clips_solved_{0};
