@@ -1,11 +1,53 @@
 #include "rigcast/retarget/target_semantics.h"
 
+#include <Eigen/QR>
 #include <algorithm>
+#include <cstdint>
 #include <set>
 
 #include "rigcast/rig/arkit_names.h"
 
 namespace rigcast {
+
+Eigen::VectorXd nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b) {
+  const Eigen::Index n = a.cols();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  std::vector<uint8_t> passive(n, 0);
+  const double tol = 1e-10 * std::max(1.0, a.cwiseAbs().maxCoeff() * b.cwiseAbs().maxCoeff());
+  // Lawson & Hanson (1974): grow the passive set by the most negative gradient, solve on it,
+  // step back to feasibility when a passive coefficient would go negative.
+  for (int outer = 0; outer < 3 * n + 3; ++outer) {
+    const Eigen::VectorXd w = a.transpose() * (b - a * x);
+    Eigen::Index j = -1;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (!passive[i] && w[i] > tol && (j < 0 || w[i] > w[j])) j = i;
+    if (j < 0) break;
+    passive[j] = 1;
+    for (int inner = 0; inner < 3 * n + 3; ++inner) {
+      std::vector<Eigen::Index> p;
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (passive[i]) p.push_back(i);
+      Eigen::MatrixXd ap(a.rows(), p.size());
+      for (size_t k = 0; k < p.size(); ++k) ap.col(k) = a.col(p[k]);
+      const Eigen::VectorXd zp = ap.colPivHouseholderQr().solve(b);
+      bool feasible = true;
+      for (Eigen::Index k = 0; k < zp.size(); ++k) feasible = feasible && zp[k] > 0;
+      if (feasible) {
+        x.setZero();
+        for (size_t k = 0; k < p.size(); ++k) x[p[k]] = zp[k];
+        break;
+      }
+      double alpha = 1;
+      for (size_t k = 0; k < p.size(); ++k)
+        if (zp[k] <= 0) alpha = std::min(alpha, x[p[k]] / (x[p[k]] - zp[k]));
+      for (size_t k = 0; k < p.size(); ++k) {
+        x[p[k]] += alpha * (zp[k] - x[p[k]]);
+        if (x[p[k]] <= 1e-14) x[p[k]] = 0, passive[p[k]] = 0;
+      }
+    }
+  }
+  return x;
+}
 
 TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixXd& D,
                                  const std::vector<int>& solved, bool hold_compounds,
@@ -27,6 +69,28 @@ TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixX
   if (s.arkit_base && hold_compounds)
     for (int i : solved)
       if (s.arkit[i] < 0 || unseen(i)) s.compounds.push_back(i);
+  if (!s.arkit_base && hold_compounds) {
+    // No vocabulary to go by: a target that a non-negative combination of the others matches
+    // at the markers (within 15% of its delta) is a compound; the largest deltas are tried
+    // first, so of two copies the bigger goes and a viseme goes before the shapes it is made of.
+    std::vector<int> order = solved, base = solved;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return D.col(a).norm() > D.col(b).norm(); });
+    for (int i : order) {
+      std::vector<int> others;
+      for (int j : base)
+        if (j != i) others.push_back(j);
+      if (others.empty()) break;
+      Eigen::MatrixXd a(D.rows(), others.size());
+      for (size_t k = 0; k < others.size(); ++k) a.col(k) = D.col(others[k]);
+      const Eigen::VectorXd x = nnls(a, D.col(i));
+      if ((D.col(i) - a * x).norm() < 0.15 * D.col(i).norm()) {
+        s.compounds.push_back(i);
+        base.erase(std::find(base.begin(), base.end(), i));
+      }
+    }
+    std::sort(s.compounds.begin(), s.compounds.end());
+  }
   std::vector<int> free;
   for (int i : solved)
     if (!std::binary_search(s.compounds.begin(), s.compounds.end(), i)) free.push_back(i);

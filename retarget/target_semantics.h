@@ -37,14 +37,18 @@ struct TargetSemantics {
 
 // D: 3N x K target deltas at the correspondence points (any unit). `solved`: the targets the
 // solve may use (those that move a point). With `hold_compounds`, a rig with the ARKit base has
-// every other target in `compounds`. Antagonists are the named ARKit pairs and the solved pairs
-// whose deltas' cosine is below `opposed` (eyeBlink/eyeWide, eyeLookIn/eyeLookOut,
-// mouthLowerDown/mouthShrugLower), except jawOpen with mouthClose, which ARKit combines.
-// -0.9: at -0.6 speech's own combinations (jawOpen with mouthPress, brows with blinks) were
-// cut apart.
+// every other target in `compounds`; on another rig a target is a compound when a non-negative
+// combination of the remaining ones matches its delta within 15% (largest deltas tried first).
+// Antagonists are the named ARKit pairs and the solved pairs whose deltas' cosine is below
+// `opposed` (eyeBlink/eyeWide, eyeLookIn/eyeLookOut, mouthLowerDown/mouthShrugLower), except
+// jawOpen with mouthClose, which ARKit combines. -0.9: at -0.6 speech's own combinations (jawOpen
+// with mouthPress, brows with blinks) were cut apart.
 TargetSemantics target_semantics(const CharacterMesh& mesh, const Eigen::MatrixXd& D,
                                  const std::vector<int>& solved, bool hold_compounds,
                                  double opposed = -0.9);
+
+// Non-negative least squares: argmin |a x - b| subject to x >= 0 (Lawson & Hanson).
+Eigen::VectorXd nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b);
 
 // weights: K x T, solved. Per frame and antagonist pair with both on, the smaller goes to 0 and
 // the larger gives up what the smaller cancelled of it (w_a - b_in_a w_b, not below 0): the

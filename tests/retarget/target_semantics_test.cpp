@@ -77,3 +77,41 @@ TEST(TargetSemantics, ResolvedAntagonistsKeepTheNetMotion) {
 
 }  // namespace
 }  // namespace rigcast
+
+namespace rigcast {
+namespace {
+
+TEST(Nnls, RecoversNonNegativeCoefficientsAndMeetsKkt) {
+  Eigen::MatrixXd a = Eigen::MatrixXd::Random(30, 8);
+  Eigen::VectorXd x_true(8);
+  x_true << 0.5, 0, 1.2, 0, 0, 0.3, 0, 2.0;
+  const Eigen::VectorXd x = nnls(a, a * x_true);
+  EXPECT_LT((x - x_true).cwiseAbs().maxCoeff(), 1e-9);
+  // A right-hand side that wants negative coefficients: the KKT conditions hold.
+  const Eigen::VectorXd b = a * Eigen::VectorXd::LinSpaced(8, -1, 1);
+  const Eigen::VectorXd y = nnls(a, b);
+  const Eigen::VectorXd g = a.transpose() * (b - a * y);
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_GE(y[i], 0);
+    if (y[i] > 0)
+      EXPECT_NEAR(g[i], 0, 1e-9);
+    else
+      EXPECT_LE(g[i], 1e-9);
+  }
+}
+
+TEST(TargetSemantics, CompoundsOfARigWithoutArkitNames) {
+  // Four base shapes, a "viseme" made of two of them (plus 3% noise), a bigger copy of one.
+  CharacterMesh mesh;
+  for (const char* n : {"a", "b", "c", "d", "viseme", "big_c"}) mesh.targets.push_back({n, {}});
+  Eigen::MatrixXd d = Eigen::MatrixXd::Random(60, 6);
+  d.col(4) = 0.7 * d.col(0) + 0.6 * d.col(1) + 0.03 * Eigen::VectorXd::Random(60);
+  d.col(5) = 1.5 * d.col(2);
+  const TargetSemantics sem = target_semantics(mesh, d, {0, 1, 2, 3, 4, 5}, true);
+  EXPECT_FALSE(sem.arkit_base);
+  EXPECT_EQ(sem.compounds, (std::vector<int>{4, 5}));
+  EXPECT_TRUE(target_semantics(mesh, d, {0, 1, 2, 3, 4, 5}, false).compounds.empty());
+}
+
+}  // namespace
+}  // namespace rigcast
