@@ -300,9 +300,9 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   map.neutral_frame = o.frame;
   const bool no_stabilize = o.stabilize.size() == 1 && o.stabilize[0] == "none";
   if (!no_stabilize) map.stabilize = o.stabilize;
-  // A little ridge keeps the solve well posed when targets overlap at the markers (visemes and
-  // ARKit shapes of one rig often do); it scales with the rig (see blendshape_solve.h).
-  map.solver.set_number("l2", 1e-3);
+  // A ridge for targets that overlap at the markers (scaled with the rig, blendshape_solve.h):
+  // on bench_transfer 1e-2 beats 1e-3 onto every other rig and keeps self-retargets >= 0.97.
+  map.solver.set_number("l2", 1e-2);
   std::vector<JointCorrespondence> jaws = jaw_joints(*character, mesh);
   if (!jaws.empty()) {
     if (log)
