@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
               "r", "MAE", "MAE0", "jaw r", "antag", "bnd/f", "bndmax", "cmpnd", "fit mm");
   for (const bool calibrate : {false, true}) {
     std::printf(calibrate ? "-- each target calibrated on a range-of-motion take (range_mode 2)\n"
-                          : "-- defaults (hold_compounds 1, antagonists 1, range_mode 0)\n");
+                          : "-- defaults (hold_compounds 1, antagonists 1, range_mode 1)\n");
     for (const auto& s : rigs) {
       for (const auto& t : rigs) {
         transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, calibrate};
@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
     for (const auto& ref : rigs)
       for (const auto& t : rigs) {
         if (ref.name == t.name || ref.name == s.name) continue;
-        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, false, ref};
+        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, false, -1, ref};
         auto score = transfer::run(c, truth, rate);
         if (!score.ok()) {
           std::printf("%-16s %-16s %-16s error: %s\n", s.name.c_str(), ref.name.c_str(),

@@ -167,6 +167,7 @@ struct Case {
   // A range-of-motion take (range_of_motion_curves) on the source calibrates the target's map
   // (solver.range_takes, range_mode 2); otherwise the map's default (its neutral take, mode 1).
   bool calibrate = false;
+  int range_mode = -1;  // >= 0: the target map's solver.range_mode (else map init's default)
   // Semantic transfer: solve on this rig (its map made like the target's) and copy the weights
   // to the target by ARKit name (the map's "reference"); empty name = the target itself.
   Rig reference;
@@ -232,6 +233,7 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   if (!dst_char.ok()) return dst_char.status();
   auto dmap = load_correspondence_map(dst_map);
   if (!dmap.ok()) return dmap.status();
+  if (c.range_mode >= 0) dmap->solver.set_number("range_mode", c.range_mode);
   if (c.calibrate) {
     dmap->solver.set_names("range_takes", {rom_take});
     dmap->solver.set_number("range_mode", 2);

@@ -54,17 +54,20 @@ class BlendshapeRigSolver final : public RigSolver {
 
 // Range alignment (after Ribera et al. 2017): per solved target, how far the actor goes along
 // it, so that weight 1 is the actor's extreme on every rig. The range frames are solved with
-// the bounds opened (upper 100, no smoothing); a target's scale is the level its weight holds
-// over the top 0.2% of those frames. `both_ways` (a range-of-motion take, every expression at its
-// extreme): that scale, at least 0.05. Otherwise (the actor's ordinary takes, which rarely reach an
-// extreme): at least 1, so only a rig whose shape is too small for the actor (weights beyond 1) is
-// rescaled, and a quiet take is never made loud. Returns K scales (1 for unsolved targets).
+// the bounds opened to 3 (no smoothing); a target's scale is the level its weight holds over
+// the top 0.2% of those frames. Not further: overlapping targets then cancel each other at large
+// weights (upper 100 gave mouthClose a scale that held it at 1 at the widest opening of the
+// bundled take), and a shape needing more than 3x its delta is not that shape any more. `both_ways`
+// (a range-of-motion take, every expression at its extreme): that scale, at least 0.05. Otherwise
+// (the actor's ordinary takes, which rarely reach an extreme): at least 1, so only a rig whose
+// shape is too small for the actor (weights beyond 1) is rescaled, and a quiet take is never made
+// loud. Returns K scales (1 for unsolved targets).
 Expected<Eigen::VectorXd> range_alignment(const Eigen::MatrixXd& d, const Eigen::VectorXd& y0,
                                           const BlendshapeSolverSettings& settings,
                                           const Eigen::MatrixXd& range, bool both_ways) {
   BlendshapeSolverSettings open = settings;
   open.smoothing = 0;
-  open.upper = 100;
+  open.upper = 3;
   open.upper_bounds = Eigen::VectorXd();
   open.lower_bounds = Eigen::VectorXd();
   auto raw = blendshape_precomputation(d, y0, open);
@@ -283,10 +286,10 @@ std::vector<SettingSpec> blendshape_solver_settings() {
        "deltas at the markers with cosine < -0.9); the smaller goes to 0; 0: leave them",
        1, 0, 1},
       {"range_mode", T::kNumber,
-       "weight 1 = the actor's extreme, measured once on range_takes: 0 (default) off; 1 the "
+       "weight 1 = the actor's extreme, measured once on range_takes: 0 off; 1 (default) the "
        "actor's takes: rescale targets the actor goes beyond; 2 a range-of-motion take: align "
        "every target both ways",
-       0, 0, 2},
+       1, 0, 2},
       {"range_takes", T::kNames,
        "takes of the actor's range of motion (paths relative to the map); empty: the neutral "
        "take"},

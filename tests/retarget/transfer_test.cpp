@@ -43,22 +43,20 @@ TEST(TransferConformance, IctCurvesOntoRocketbox) {
                    std::string(RIGCAST_SOURCE_DIR) + "/samples/animface_cheeks.c3d", dir.file("t")};
   auto s = transfer::run(c, truth, 60);
   ASSERT_TRUE(s.ok()) << s.status().message();
-  // Measured at 3,000 frames: r 0.76, jawOpen r 0.95 (it was 0.63 and 0.00 with visemes and
-  // antagonists free).
+  // Measured at 3,000 frames: r 0.77, jawOpen r 0.96, 0.7 weights pinned a frame (with
+  // visemes and antagonists free it was r 0.63, jawOpen 0.00, 4.5 pinned).
   EXPECT_GE(s->mean_r, 0.65);
-  EXPECT_GE(s->jaw_r, 0.9);
+  EXPECT_GE(s->jaw_r, 0.95);
   EXPECT_LE(s->antagonists, 0.05);
   EXPECT_EQ(s->compound_share, 0.0);
-  // Calibrated on a range-of-motion take (range_mode 2), weight 1 is the actor's extreme on
-  // Rocketbox too, whose shapes move the markers about a third as far as ICT's: fewer weights
-  // pinned at the bound and a smaller error (3,000 frames: 3.4 -> 0.3 a frame, MAE 0.15 ->
-  // 0.07).
-  c.calibrate = true;
+  EXPECT_LE(s->at_bound_mean, 1.0);
+  // Without range alignment Rocketbox's shapes, which move the markers about a third as far as
+  // ICT's, pin at 1 (2.6 a frame at 3,000 frames) and the error is larger (MAE 0.14 vs 0.09).
+  c.range_mode = 0;
   auto a = transfer::run(c, truth, 60);
   ASSERT_TRUE(a.ok()) << a.status().message();
-  EXPECT_LT(a->at_bound_mean, 0.5 * s->at_bound_mean);
-  EXPECT_LT(a->mae, 0.7 * s->mae);
-  EXPECT_GE(a->jaw_r, 0.9);
+  EXPECT_GT(a->at_bound_mean, 2 * s->at_bound_mean);
+  EXPECT_GT(a->mae, 1.2 * s->mae);
 }
 
 TEST(Transfer, CalibratedSelfRetargetStaysExact) {
@@ -123,7 +121,7 @@ TEST(WeightStatistics, ReportCountsWhatTheClipHolds) {
   EXPECT_GE(rep.antagonists, both);  // every pair counts, jawLeft/Right among them
   EXPECT_NEAR(rep.compound_share, other / total, 1e-12);
   EXPECT_EQ(rep.compound_share, 0.0);      // visemes held
-  EXPECT_GT(rep.at_bound_per_frame, 1.0);  // what the README says: 3.0 a frame
+  EXPECT_GT(rep.at_bound_per_frame, 1.0);  // what the README says: 1.6 a frame
 }
 
 }  // namespace
