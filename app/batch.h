@@ -29,6 +29,7 @@
 // Outputs do not depend on the number of threads or shards.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -58,6 +59,8 @@ struct BatchItemReport {
   std::string error;
   int frames = 0;
   double fit_rmse_mm = 0, max_error_mm = 0, jitter = 0;
+  // Blendshape weights (retarget's report: rig_solver.h ClipReport); NaN without them.
+  double active_per_frame = NAN, at_bound_per_frame = NAN, antagonists = NAN, compound_share = NAN;
   double seconds = 0;  // read + solve of this run (0 when skipped)
 };
 

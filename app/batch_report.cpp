@@ -23,6 +23,28 @@ std::string format_duration(double s) {
   return buf;
 }
 
+namespace {
+struct WeightField {
+  const char* name;
+  double BatchItemReport::*value;
+};
+constexpr WeightField kWeightFields[] = {
+    {"active_per_frame", &BatchItemReport::active_per_frame},
+    {"at_bound_per_frame", &BatchItemReport::at_bound_per_frame},
+    {"antagonists", &BatchItemReport::antagonists},
+    {"compound_share", &BatchItemReport::compound_share}};
+}  // namespace
+
+void put_weight_statistics(const BatchItemReport& r, json& j) {
+  for (const auto& f : kWeightFields)
+    if (std::isfinite(r.*f.value)) j[f.name] = r.*f.value;
+}
+
+void get_weight_statistics(const json& j, BatchItemReport& r) {
+  for (const auto& f : kWeightFields)
+    if (j.contains(f.name) && j[f.name].is_number()) r.*f.value = j[f.name].get<double>();
+}
+
 Expected<BatchSummary> write_batch_report(const BatchRun& run) {
   const BatchOptions& o = *run.options;
   const BatchManifest& m = *run.manifest;
@@ -60,7 +82,8 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
        << " skipped (up to date), " << sum.failed << " failed, " << sum.outputs_written
        << " outputs written in " << format_duration(sum.seconds) << ".</p>\n"
        << "<table><tr><th>line</th><th>character</th><th>status</th><th>frames</th>"
-          "<th>fit RMSE (mm)</th><th>max error (mm)</th><th>jitter</th><th>time (s)</th>"
+          "<th>fit RMSE (mm)</th><th>max error (mm)</th><th>jitter</th><th>pinned / frame</th>"
+          "<th>time (s)</th>"
           "<th>output</th><th>error</th>"
        << (o.preview.empty() ? "" : "<th>sheet</th>") << "</tr>\n";
   const fs::path report_dir = fs::absolute(run.report).parent_path();
@@ -75,12 +98,16 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
                             {"max_error_mm", r.max_error_mm},
                             {"jitter", r.jitter},
                             {"seconds", r.seconds}});
+    put_weight_statistics(r, rep["items"].back());
     if (!o.preview.empty()) rep["items"].back()["preview"] = r.status == "failed" ? "" : r.preview;
-    char nums[256];
+    char pinned[32] = "";
+    if (std::isfinite(r.at_bound_per_frame))
+      std::snprintf(pinned, sizeof pinned, "%.2f", r.at_bound_per_frame);
+    char nums[320];
     std::snprintf(nums, sizeof nums,
                   "<td class=n>%d</td><td class=n>%.3f</td><td class=n>%.3f</td>"
-                  "<td class=n>%.2e</td><td class=n>%.3f</td>",
-                  r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.seconds);
+                  "<td class=n>%.2e</td><td class=n>%s</td><td class=n>%.3f</td>",
+                  r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, pinned, r.seconds);
     html << "<tr class=\"" << r.status << "\"><td>" << xml_escape(r.line) << "</td><td>"
          << xml_escape(r.character) << "</td><td>" << r.status << "</td>" << nums << "<td>"
          << xml_escape(fs::path(r.output).lexically_relative(m.folder).string()) << "</td><td>"

@@ -50,6 +50,7 @@ bool read_sidecar(const std::string& path, const std::string& hash, size_t n,
       r.fit_rmse_mm = e.value("fit_rmse_mm", 0.0);
       r.max_error_mm = e.value("max_error_mm", 0.0);
       r.jitter = e.value("jitter", 0.0);
+      get_weight_statistics(e, r);
       out.push_back(r);
     }
   } catch (const json::exception&) {
@@ -107,6 +108,10 @@ std::vector<int> resume_batch(BatchRun& run) {
             r.fit_rmse_mm = previous[k].fit_rmse_mm;
             r.max_error_mm = previous[k].max_error_mm;
             r.jitter = previous[k].jitter;
+            r.active_per_frame = previous[k].active_per_frame;
+            r.at_bound_per_frame = previous[k].at_bound_per_frame;
+            r.antagonists = previous[k].antagonists;
+            r.compound_share = previous[k].compound_share;
           }
         }
       }

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -63,5 +64,9 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending);
 Expected<BatchSummary> write_batch_report(const BatchRun& run);
 
 std::string format_duration(double seconds);  // "m:ss" or "h:mm:ss"
+
+// The weight statistics of an item as JSON fields (NaN ones left out), and back.
+void put_weight_statistics(const BatchItemReport& r, nlohmann::json& j);
+void get_weight_statistics(const nlohmann::json& j, BatchItemReport& r);
 
 }  // namespace rigcast::batch_detail

@@ -220,6 +220,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
                                {"fit_rmse_mm", r.fit_rmse_mm},
                                {"max_error_mm", r.max_error_mm},
                                {"jitter", r.jitter}});
+      put_weight_statistics(r, side["items"].back());
       if (r.status == "done") good.push_back(std::move(clips[i]));
       clips[i] = AnimationClip{};
     }
@@ -264,6 +265,10 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
             r.fit_rmse_mm = rep.fit_rmse_mm;
             r.max_error_mm = rep.max_error_mm;
             r.jitter = rep.jitter;
+            r.active_per_frame = rep.active_per_frame;
+            r.at_bound_per_frame = rep.at_bound_per_frame;
+            r.antagonists = rep.antagonists;
+            r.compound_share = rep.compound_share;
           } else {
             r.status = "failed";
             r.error = "lines[" + std::to_string(plan.items[i].line) + "] " + r.line + " -> " +

@@ -3,6 +3,7 @@
 // as retargeting each character alone.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "batch_test_util.h"
@@ -41,6 +42,14 @@ TEST(BatchReference, OneReferenceSolvePerLine) {
   ASSERT_TRUE(st.ok()) << st.message();
   EXPECT_EQ(sum.done, 6);
   EXPECT_EQ(sum.reference_solves, 2);  // one per line
+  // The weights' statistics are reported, and a resumed run reports them from the sidecar.
+  ASSERT_TRUE(std::isfinite(sum.items[0].at_bound_per_frame));
+  EXPECT_EQ(sum.items[0].compound_share, 0.0);
+  BatchSummary again;
+  ASSERT_TRUE(run_batch(o, &again, nullptr).ok());
+  EXPECT_EQ(again.skipped, 6);
+  EXPECT_EQ(again.items[0].at_bound_per_frame, sum.items[0].at_bound_per_frame);
+  EXPECT_EQ(again.items[0].active_per_frame, sum.items[0].active_per_frame);
   // The same file as retargeting one character alone with that map.
   RetargetOptions r;
   r.character = s + "characters/rocketbox_male_08.glb";
