@@ -56,6 +56,31 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // A viseme-driven source: the Rocketbox male's 15 visemes. Solved back on it with the visemes
+  // free, they must come back; with the defaults (visemes held) the ARKit shapes carry the
+  // motion, and only the fit and the sanity of the weights can be judged.
+  std::printf("-- viseme-driven: the Rocketbox male's visemes drive the markers\n");
+  const Eigen::MatrixXd vis = transfer::viseme_curves(frames, rate, 7);
+  for (const auto& t : rigs) {
+    for (int hold : {0, 1}) {
+      if (hold == 0 && t.name != "rocketbox_male") continue;
+      transfer::Case c{rigs[1], t, src + "/samples/animface_cheeks.c3d", dir};
+      c.truth_names = transfer::rocketbox_visemes();
+      c.hold_compounds = hold;
+      auto score = transfer::run(c, vis, rate);
+      if (!score.ok()) {
+        std::printf("visemes -> %s error: %s\n", t.name.c_str(), score.status().message().c_str());
+        continue;
+      }
+      const auto& r = *score;
+      std::printf(
+          "rocketbox_male   %-16s hold_compounds %d: visemes compared %2d, r %6.3f, "
+          "antag %.3f, pinned/frame %.2f (max %.0f), fit %.2f mm\n",
+          t.name.c_str(), hold, r.shapes, r.mean_r, r.antagonists, r.at_bound_mean, r.at_bound_max,
+          r.fit_rmse_mm);
+      std::fflush(stdout);
+    }
+  }
   std::printf("-- semantic transfer: solved on the reference, copied by ARKit name\n");
   std::printf("%-16s %-16s %-16s %6s %6s %6s %6s %6s %6s %7s\n", "source", "reference", "target",
               "shapes", "r", "MAE", "jaw r", "antag", "bnd/f", "fit mm");
@@ -63,7 +88,8 @@ int main(int argc, char** argv) {
     for (const auto& ref : rigs)
       for (const auto& t : rigs) {
         if (ref.name == t.name || ref.name == s.name) continue;
-        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir, false, -1, ref};
+        transfer::Case c{s, t, src + "/samples/animface_cheeks.c3d", dir};
+        c.reference = ref;
         auto score = transfer::run(c, truth, rate);
         if (!score.ok()) {
           std::printf("%-16s %-16s %-16s error: %s\n", s.name.c_str(), ref.name.c_str(),

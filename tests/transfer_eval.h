@@ -122,11 +122,56 @@ inline Eigen::MatrixXd clip_weights(const RetargetRig& rig, const AnimationClip&
   return Eigen::MatrixXd::Zero(mesh.targets.size(), clip.frames);
 }
 
-// Per target of `mesh`, the ARKit curve it plays (-1: none), sides of split shapes included.
-inline std::vector<int> arkit_rows(const CharacterMesh& mesh) {
+// Per target of `mesh`, the truth row it plays (-1: none): its ARKit shape (sides of split
+// shapes included), or with `names` its place among them.
+inline std::vector<int> truth_rows(const CharacterMesh& mesh,
+                                   const std::vector<std::string>& names = {}) {
   std::vector<int> rows;
-  for (const auto& t : mesh.targets) rows.push_back(arkit_match(t.name).index);
+  for (const auto& t : mesh.targets) {
+    if (names.empty()) {
+      rows.push_back(arkit_match(t.name).index);
+      continue;
+    }
+    const auto it = std::find(names.begin(), names.end(), t.name);
+    rows.push_back(it == names.end() ? -1 : static_cast<int>(it - names.begin()));
+  }
   return rows;
+}
+
+// 15 x T weights of the Rocketbox visemes (AA_VI_00_Sil ... AA_VI_14_U): speech as a string of
+// visemes, each held 0.1-0.2 s with raised-cosine crossfades (coarticulation), in phrases with
+// pauses. Deterministic for a seed.
+inline std::vector<std::string> rocketbox_visemes() {
+  return {"AA_VI_00_Sil", "AA_VI_01_PP", "AA_VI_02_FF", "AA_VI_03_TH", "AA_VI_04_DD",
+          "AA_VI_05_KK",  "AA_VI_06_CH", "AA_VI_07_SS", "AA_VI_08_nn", "AA_VI_09_RR",
+          "AA_VI_10_aa",  "AA_VI_11_E",  "AA_VI_12_I",  "AA_VI_13_O",  "AA_VI_14_U"};
+}
+inline Eigen::MatrixXd viseme_curves(int frames, double rate, unsigned seed = 1) {
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(15, frames);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::uniform_int_distribution<int> pick(1, 14);
+  const double seconds = frames / rate;
+  for (double t = 0.3; t < seconds;) {
+    const double phrase = 1.5 + 2.0 * u(rng);
+    for (double s = t; s < std::min(t + phrase, seconds);) {
+      const double hold = 0.1 + 0.1 * u(rng), h = 0.5 + 0.5 * u(rng);
+      const int v = pick(rng);
+      const int a = static_cast<int>((s - 0.06) * rate),
+                b = static_cast<int>((s + hold + 0.06) * rate);
+      for (int f = std::max(0, a); f <= std::min(frames - 1, b); ++f) {
+        const double x = (f / rate - s) / hold;  // 0..1 inside the hold, fading 60 ms either side
+        const double edge = x < 0 ? 0.5 * (1 + std::cos(M_PI * std::min(1.0, -x * hold / 0.06)))
+                            : x > 1
+                                ? 0.5 * (1 + std::cos(M_PI * std::min(1.0, (x - 1) * hold / 0.06)))
+                                : 1.0;
+        w(v, f) = std::max(w(v, f), h * edge);
+      }
+      s += hold;
+    }
+    t += phrase + 0.3 + 0.6 * u(rng);
+  }
+  return w;
 }
 
 struct Score {
@@ -167,7 +212,11 @@ struct Case {
   // A range-of-motion take (range_of_motion_curves) on the source calibrates the target's map
   // (solver.range_takes, range_mode 2); otherwise the map's default (its neutral take, mode 1).
   bool calibrate = false;
-  int range_mode = -1;  // >= 0: the target map's solver.range_mode (else map init's default)
+  int range_mode = -1;      // >= 0: the target map's solver.range_mode (else map init's default)
+  int hold_compounds = -1;  // >= 0: the target map's solver.hold_compounds
+  // Non-empty: the truth's rows are these target names (a viseme set, say) instead of the
+  // ARKit 52, on the source and when comparing.
+  std::vector<std::string> truth_names;
   // Semantic transfer: solve on this rig (its map made like the target's) and copy the weights
   // to the target by ARKit name (the map's "reference"); empty name = the target itself.
   Rig reference;
@@ -203,7 +252,7 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   auto q = surface_points(sm, *smap);
   if (!q.ok()) return q.status();
   const Eigen::MatrixXd d = surface_deltas(sm, *smap);
-  const std::vector<int> src_rows = arkit_rows(sm);
+  const std::vector<int> src_rows = truth_rows(sm, c.truth_names);
   const int t = static_cast<int>(truth.cols());
   const Eigen::Map<const Eigen::VectorXd> q0(q->data(), q->size());
   std::vector<std::string> names;
@@ -234,6 +283,7 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   auto dmap = load_correspondence_map(dst_map);
   if (!dmap.ok()) return dmap.status();
   if (c.range_mode >= 0) dmap->solver.set_number("range_mode", c.range_mode);
+  if (c.hold_compounds >= 0) dmap->solver.set_number("hold_compounds", c.hold_compounds);
   if (c.calibrate) {
     dmap->solver.set_names("range_takes", {rom_take});
     dmap->solver.set_number("range_mode", 2);
@@ -252,7 +302,7 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
   RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, take, "transfer", clip, rep));
   const CharacterMesh& dm = rig->character->meshes[rig->binding.mesh];
   const Eigen::MatrixXd w = clip_weights(*rig, clip);
-  const std::vector<int> dst_rows = arkit_rows(dm);
+  const std::vector<int> dst_rows = truth_rows(dm, c.truth_names);
   const Eigen::VectorXd dst_reach = target_reach_mm(dm, *rig->map);
 
   // Compare every ARKit shape both rigs show at the markers (1 mm or more at weight 1).
@@ -276,15 +326,17 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
       r_sum += r, ++r_n;
     else if (g.maxCoeff() - g.minCoeff() > 0)
       ++r_n;  // a constant answer to a moving truth: r 0
-    if (std::string(arkit_name(a)) == "jawOpen") s.jaw_r = std::isfinite(r) ? r : 0;
+    if (c.truth_names.empty() && std::string(arkit_name(a)) == "jawOpen")
+      s.jaw_r = std::isfinite(r) ? r : 0;
   }
   s.mean_r = r_n ? r_sum / r_n : NAN;
   s.mae = abs_n ? abs_sum / abs_n : NAN;
   s.mae_zero = abs_n ? zero_sum / abs_n : NAN;
+  const std::vector<int> dst_arkit = truth_rows(dm);  // antagonists and compounds go by ARKit
   for (const auto& [a, b] : arkit_antagonists())
     for (size_t i = 0; i < dst_rows.size(); ++i)
       for (size_t j = 0; j < dst_rows.size(); ++j)
-        if (dst_rows[i] == a && dst_rows[j] == b)
+        if (dst_arkit[i] == a && dst_arkit[j] == b)
           s.antagonists = std::max(s.antagonists, w.row(i).cwiseMin(w.row(j)).maxCoeff());
   double total = 0, compound = 0, bound_sum = 0;
   for (int f = 0; f < t; ++f) {
@@ -292,7 +344,7 @@ inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double r
     for (Eigen::Index k = 0; k < w.rows(); ++k) {
       at += w(k, f) >= 0.99;
       total += std::abs(w(k, f));
-      if (dst_rows[k] < 0) compound += std::abs(w(k, f));
+      if (dst_arkit[k] < 0) compound += std::abs(w(k, f));
     }
     s.at_bound_max = std::max<double>(s.at_bound_max, at);
     bound_sum += at;
