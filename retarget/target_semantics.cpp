@@ -39,7 +39,7 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& a, const Eigen::VectorXd& b) {
       }
       double alpha = 1;
       for (size_t k = 0; k < p.size(); ++k)
-        if (zp[k] <= 0) alpha = std::min(alpha, x[p[k]] / (x[p[k]] - zp[k]));
+        if (zp[k] <= 0 && x[p[k]] - zp[k] > 0) alpha = std::min(alpha, x[p[k]] / (x[p[k]] - zp[k]));
       for (size_t k = 0; k < p.size(); ++k) {
         x[p[k]] += alpha * (zp[k] - x[p[k]]);
         if (x[p[k]] <= 1e-14) x[p[k]] = 0, passive[p[k]] = 0;
