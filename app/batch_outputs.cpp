@@ -82,7 +82,9 @@ Status prepare_batch_outputs(BatchRun& run) {
   for (int i : owned) {
     const std::string& p = plan.outputs[i].path;
     std::error_code ec;
-    fs::create_directories(fs::path(p).parent_path(), ec);
+    // An output in the current folder ("m.glb" from a manifest run where it lies) has no
+    // folder to create.
+    if (!fs::path(p).parent_path().empty()) fs::create_directories(fs::path(p).parent_path(), ec);
     if (ec) return IoError(p + ": cannot create the output folder: " + ec.message());
     owned_files.push_back(p);
     owned_files.push_back(sidecar_of(p));
@@ -92,7 +94,8 @@ Status prepare_batch_outputs(BatchRun& run) {
     for (int k : plan.outputs[i].items) {
       const std::string& sheet = run.items[k].preview;
       if (sheet.empty()) continue;
-      fs::create_directories(fs::path(sheet).parent_path(), ec);
+      if (!fs::path(sheet).parent_path().empty())
+        fs::create_directories(fs::path(sheet).parent_path(), ec);
       if (ec) return IoError(sheet + ": cannot create the preview folder: " + ec.message());
       owned_files.push_back(sheet);
     }

@@ -298,6 +298,27 @@ TEST_P(Batch, PreviewSheetsAreShownAndKeptUpToDate) {
   EXPECT_NE(s.message().find("would overwrite an input"), std::string::npos) << s.message();
 }
 
+// Run from the manifest's own folder (as samples/slurm_batch.sh does), by a bare or ./ name:
+// the outputs land in that folder (issue 23, case 5: "cannot create the output folder").
+TEST_P(Batch, RunsFromTheManifestsOwnFolder) {
+  const std::string a = setup("a", 1, 1);
+  json j = test::batch_manifest_json(1, 1, GetParam());
+  j["output"].erase("folder");
+  test::write_json(j, a + "/batch.json");
+  const fs::path before = fs::current_path();
+  fs::current_path(a);
+  for (const char* name : {"batch.json", "./batch.json"}) {
+    BatchOptions o;
+    o.manifest = name;
+    o.force = true;
+    Status s = run_batch(o, nullptr, nullptr);
+    EXPECT_TRUE(s.ok()) << name << ": " << s.message();
+  }
+  fs::current_path(before);
+  EXPECT_TRUE(fs::exists(a + (GetParam() == "per_line" ? "/face_A/line_00.glb" : "/face_A.glb")));
+  EXPECT_TRUE(fs::exists(a + "/report.json"));
+}
+
 INSTANTIATE_TEST_SUITE_P(Modes, Batch, ::testing::Values("per_character", "per_line"));
 
 }  // namespace
