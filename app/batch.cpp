@@ -196,6 +196,8 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
   for (size_t c = 0; c < m.characters.size(); ++c) {
     chars[c].map = load_correspondence_map(m.characters[c].map);
     if (chars[c].map.ok()) apply_overrides(m.characters[c], *chars[c].map);
+    if (chars[c].map.ok() && log)
+      for (const auto& w : chars[c].map->warnings) log->push_back("warning: " + w);
   }
 
   // Default: the CPUs this process may use (a Slurm or container CPU set), not the machine's.

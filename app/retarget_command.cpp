@@ -133,6 +133,8 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   auto rig = retarget_rig(o.character, o.neutral, o.map, o.solver,
                           basis ? &basis->stabilization : nullptr);
   if (!rig.ok()) return rig.status();
+  if (log)
+    for (const auto& w : rig->map->warnings) log->push_back("warning: " + w);
 
   std::vector<AnimationClip> clips;
   std::vector<ClipReport> reports;

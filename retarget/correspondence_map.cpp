@@ -1,11 +1,13 @@
 #include "rigcast/retarget/correspondence_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
 
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/core/byte_source.h"
+#include "rigcast/core/closest_name.h"
 #include "rigcast/retarget/rig_solver.h"
 #include "rigcast/rig/arkit_names.h"
 
@@ -48,6 +50,38 @@ class Reader {
  private:
   std::string file_;
 };
+
+// "solver": the type (a registered one) and the settings the registered solvers declare; keys
+// none declares are warned about (a typo, most likely) and ignored.
+Status parse_solver(const nlohmann::json& s, Reader& r, const std::string& file,
+                    const std::set<std::string>& marker_names, CorrespondenceMap& m) {
+  if (!s.is_object()) return r.error("solver", "an object", s);
+  if (s.contains("type")) {
+    RIGCAST_RETURN_IF_ERROR(r.string(s["type"], "solver.type", m.solver_type));
+    std::string types;
+    bool known = false;
+    for (const RigSolverEntry& e : rig_solver_registry()) {
+      known = known || e.type == m.solver_type;
+      types += (types.empty() ? "" : ", ") + e.type;
+    }
+    if (!known) return r.error("solver.type", "one of " + types, s["type"]);
+  }
+  // A key no solver declares is ignored, and most likely a typo: say so.
+  std::vector<std::string> declared = {"type"};
+  for (const SettingSpec& spec : all_solver_settings()) declared.push_back(spec.name);
+  for (auto it = s.begin(); it != s.end(); ++it)
+    if (std::find(declared.begin(), declared.end(), it.key()) == declared.end()) {
+      const std::string near = closest_name(it.key(), declared);
+      m.warnings.push_back(file + ": solver." + it.key() + ": not a setting of any solver" +
+                           (near.empty() ? "" : " (did you mean '" + near + "'?)") +
+                           "; ignored (`rigcast map schema` lists them)");
+    }
+  for (const SettingSpec& spec : all_solver_settings())
+    if (s.contains(spec.name))
+      RIGCAST_RETURN_IF_ERROR(
+          parse_setting(spec, s[spec.name], file, "solver." + spec.name, &marker_names, m.solver));
+  return Status::Ok();
+}
 
 // "reference": the semantic-transfer source (see correspondence_map.h).
 Status parse_reference(const nlohmann::json& ref, Reader& r, ReferenceRig& out) {
@@ -198,16 +232,9 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
       RIGCAST_RETURN_IF_ERROR(r.number(b["lambda"], "rbf.lambda", m.rbf_lambda));
   }
   if (j.contains("solver")) {
-    const auto& s = j["solver"];
-    if (!s.is_object()) return r.error("solver", "an object", s);
-    if (s.contains("type"))
-      RIGCAST_RETURN_IF_ERROR(r.string(s["type"], "solver.type", m.solver_type));
     std::set<std::string> marker_names;
     for (const auto& [name, index] : seen) marker_names.insert(name);
-    for (const SettingSpec& spec : all_solver_settings())
-      if (s.contains(spec.name))
-        RIGCAST_RETURN_IF_ERROR(parse_setting(spec, s[spec.name], file, "solver." + spec.name,
-                                              &marker_names, m.solver));
+    RIGCAST_RETURN_IF_ERROR(parse_solver(j["solver"], r, file, marker_names, m));
   }
   if (j.contains("target_names")) {
     if (!j["target_names"].is_object())
@@ -220,6 +247,18 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
   }
   if (j.contains("reference"))
     RIGCAST_RETURN_IF_ERROR(parse_reference(j["reference"], r, m.reference));
+  // A top-level key one or two letters from a known one is a typo; other keys ("comment",
+  // a pipeline's own) are kept quietly.
+  const std::vector<std::string> top = {"format",  "version",      "mesh",      "mesh_unit_mm",
+                                        "markers", "neutral",      "stabilize", "rbf",
+                                        "solver",  "target_names", "reference"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find(top.begin(), top.end(), it.key()) == top.end()) {
+      const std::string near = closest_name(it.key(), top);
+      if (!near.empty())
+        m.warnings.push_back(file + ": " + it.key() + ": not a field of a map (did you mean '" +
+                             near + "'?); ignored");
+    }
   m.document = std::move(j);
   return m;
 }

@@ -85,7 +85,11 @@ struct CorrespondenceMap {
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
   ReferenceRig reference;                           // empty: the character is its own
   nlohmann::json document;  // the file as read: unknown fields survive a save
-  std::string file;         // where it was read from (for relative paths and messages)
+  // Read from the file: what it holds that rigcast ignores but probably meant, one line each
+  // ("map.json: solver.smothing: not a setting of any solver (did you mean 'smoothing'?);
+  // ignored").
+  std::vector<std::string> warnings;
+  std::string file;  // where it was read from (for relative paths and messages)
 
   // The mesh target name for a name used in the map (after target_names remapping).
   std::string mesh_target(const std::string& name) const;

@@ -179,7 +179,12 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   }
   if (m.solver.number("range_mode") > 0) RIGCAST_RETURN_IF_ERROR(range_of_motion(rig, head_space));
   auto solver = make_rig_solver(m.solver_type, rig.binding);
-  if (!solver.ok()) return solver.status();
+  if (!solver.ok()) {
+    // An unknown type can only come from the caller (the map's is checked when it is read).
+    if (solver.status().message().rfind("solver type:", 0) == 0)
+      return InvalidInput("option 'solver': " + solver.status().message().substr(13));
+    return solver.status();
+  }
   rig.solver = std::move(*solver);
   return rig;
 }

@@ -215,6 +215,9 @@ TEST(CorrespondenceMap, ErrorsNameTheField) {
        "rbf.kernel"},
       {R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"take": "n"}, "solver": {"l2": -1}})",
        "solver.l2"},
+      // Issue 23, case 6: an unknown type names the file and the field.
+      {R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"take": "n"}, "solver": {"type": "quadratic_magic"}})",
+       "solver.type"},
   };
   for (const auto& c : cases) {
     auto m = parse_correspondence_map(head + c.body, "m.json");
@@ -222,6 +225,20 @@ TEST(CorrespondenceMap, ErrorsNameTheField) {
     EXPECT_NE(m.status().message().find("m.json: " + c.field + ":"), std::string::npos)
         << m.status().message();
   }
+  // Issue 23, case 4: a misspelt setting is kept but warned about, with the nearest name; a
+  // top-level near miss too; a deliberate extra field ("comment") is not.
+  auto typo = parse_correspondence_map(
+      head + R"("markers": [{"name": "A", "vertex": 1}], "neutral": {"take": "n"},
+                "solver": {"smothing": 0.5}, "stabilise": ["A"], "comment": "mine"})",
+      "m.json");
+  ASSERT_TRUE(typo.ok()) << typo.status().message();
+  ASSERT_EQ(typo->warnings.size(), 2u);
+  EXPECT_EQ(typo->warnings[0],
+            "m.json: solver.smothing: not a setting of any solver (did you mean 'smoothing'?); "
+            "ignored (`rigcast map schema` lists them)");
+  EXPECT_EQ(typo->warnings[1],
+            "m.json: stabilise: not a field of a map (did you mean 'stabilize'?); ignored");
+  EXPECT_EQ(typo->solver.number("smoothing"), 0.0);
   EXPECT_FALSE(parse_correspondence_map("{", "m.json").ok());
   EXPECT_FALSE(parse_correspondence_map(R"({"format": "other"})", "m.json").ok());
 }
