@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <vector>
 
 namespace rigcast {
@@ -91,7 +92,16 @@ Status write_file_atomic(const std::string& path, const std::function<Status(std
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
   const int fd = ::mkstemp(name.data());
-  if (fd < 0) return IoError(path + ": cannot create a temporary file: " + std::strerror(errno));
+  if (fd < 0) {
+    const int err = errno;
+    // The usual cause is a folder that is not there: say so, and what to do.
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    std::error_code ec;
+    if (err == ENOENT && !folder.empty() && !std::filesystem::is_directory(folder, ec))
+      return IoError(path + ": the folder " + folder.string() +
+                     " does not exist (create it first, or write somewhere else)");
+    return IoError(path + ": cannot create a temporary file: " + std::strerror(err));
+  }
   const std::string tmp(name.data());
   std::FILE* f = ::fdopen(fd, "wb");
   if (!f) {

@@ -224,6 +224,15 @@ std::vector<Case> cases() {
       {"map_not_json", file("bad.map.json", "[1, 2"),
        rt.substr(0, rt.find("--map")) + "--map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json"},
+      // Issue 23: case 6, an unknown solver type names the map and the field; case 11, a
+      // missing output folder says so.
+      {"map_unknown_solver_type",
+       map_edit([](auto& j) { j["solver"]["type"] = "quadratic_magic"; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json: solver.type: expected one of blendshape"},
+      {"out_folder_missing", none,
+       "retarget --character char.glb --map map.json --markers take.c3d --out nofolder/o.glb",
+       "the folder nofolder does not exist"},
       {"map_wrong_version", map_edit([](auto& j) { j["version"] = 2; }),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "version"},
