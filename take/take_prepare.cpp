@@ -10,12 +10,24 @@ Status reorder_markers(MarkerTake& take, const std::vector<std::string>& names) 
   std::unordered_map<std::string, int> index;
   for (int i = 0; i < take.marker_count(); ++i) index[take.names[i]] = i;
   std::vector<int> rows;
+  std::vector<std::string> missing;
   for (const auto& n : names) {
     auto it = index.find(n);
     if (it == index.end())
-      return InvalidInput("marker '" + n + "': expected in the take, not found (the take has " +
-                          std::to_string(take.marker_count()) + " markers)");
-    rows.push_back(it->second);
+      missing.push_back(n);
+    else
+      rows.push_back(it->second);
+  }
+  // Every missing marker at once (up to 8 named), so one run shows the whole mismatch.
+  if (!missing.empty()) {
+    std::string list;
+    for (size_t i = 0; i < missing.size() && i < 8; ++i)
+      list += (i ? ", '" : "'") + missing[i] + "'";
+    if (missing.size() > 8) list += " and " + std::to_string(missing.size() - 8) + " more";
+    return InvalidInput(
+        (missing.size() == 1 ? "marker " : std::to_string(missing.size()) + " markers (") + list +
+        (missing.size() == 1 ? "" : ")") + ": expected in the take, not found (the take has " +
+        std::to_string(take.marker_count()) + " markers)");
   }
   bool identity = rows.size() == take.names.size();
   for (size_t i = 0; identity && i < rows.size(); ++i) identity = rows[i] == static_cast<int>(i);

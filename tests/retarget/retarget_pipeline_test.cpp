@@ -154,6 +154,11 @@ TEST_F(Retarget, BadInputsFailWithClearMessages) {
   Status s = retarget(o, nullptr);
   EXPECT_EQ(s.code(), StatusCode::kInvalidInput);
   EXPECT_NE(s.message().find("M0"), std::string::npos) << s.message();
+  // Every missing marker at once (issue 23, case 11).
+  EXPECT_NE(s.message().find("6 markers ('M0', 'M1', 'M2', 'M3', 'M4', 'M5'): expected in the "
+                             "take, not found (the take has 1 markers)"),
+            std::string::npos)
+      << s.message();
   EXPECT_FALSE(std::filesystem::exists(o.out));
   map.markers[2].vertex = 100000;
   ASSERT_TRUE(save_correspondence_map(map, dir.file("bad_vertex.json")).ok());
