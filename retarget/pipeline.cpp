@@ -138,7 +138,17 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
     } else {
       take = read_take(take_path);
     }
-    if (!take.ok()) return InvalidInput(m.file + ": neutral.take: " + take.status().message());
+    if (!take.ok()) {
+      // A relative path is the map's folder's: say so, since a copied map keeps its old one.
+      std::string where;
+      std::error_code ec;
+      if (!std::filesystem::path(m.neutral_take).is_absolute() &&
+          !std::filesystem::exists(take_path, ec))
+        where = " (\"" + m.neutral_take + "\" is relative to the map's folder, " +
+                std::filesystem::absolute(m.file, ec).parent_path().string() +
+                "; fix the path or move the map back)";
+      return InvalidInput(m.file + ": neutral.take: " + take.status().message() + where);
+    }
     auto p = frame_points(*take, m.neutral_frame, names, m.file + ": neutral " + take_path);
     if (!p.ok()) return p.status();
     rig.source_neutral = *p;

@@ -230,6 +230,11 @@ std::vector<Case> cases() {
        map_edit([](auto& j) { j["solver"]["type"] = "quadratic_magic"; }),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json: solver.type: expected one of blendshape"},
+      // Case 11: a map copied away from its neutral take says the path is the map's folder's.
+      {"map_moved_from_its_take",
+       map_edit([](auto& j) { j["neutral"]["take"] = "../elsewhere/take.c3d"; }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "is relative to the map's folder"},
       {"out_folder_missing", none,
        "retarget --character char.glb --map map.json --markers take.c3d --out nofolder/o.glb",
        "the folder nofolder does not exist"},
