@@ -119,7 +119,10 @@ Expected<Character> load_obj_folder_character(const std::string& dir, const std:
       if (e.is_regular_file() && is_obj(e.path())) objs.push_back(e.path());
     if (ec) return IoError(dir + ": cannot list: " + ec.message());
     std::sort(objs.begin(), objs.end());
-    if (objs.empty()) return InvalidInput(dir + ": expected .obj files, found none");
+    if (objs.empty())
+      return InvalidInput(dir +
+                          ": a folder without .obj files; expected a character: a glTF/GLB, "
+                          "FBX, DAE or OBJ file, or a folder of OBJ shapes");
     fs::path neutral_path;
     if (!neutral.empty()) {
       neutral_path = fs::path(dir) / neutral;

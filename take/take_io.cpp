@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <string_view>
 
 #include "rigcast/core/atomic_file.h"
@@ -93,6 +94,9 @@ Expected<MarkerTake> read_take(const ByteSource& src, const TakeReadOptions& opt
 
 Expected<MarkerTake> read_take(const std::string& path, const TakeReadOptions& options,
                                std::vector<std::string>* warnings) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    return InvalidInput(path + ": a folder; expected a take file (C3D, TRC or CSV)");
   auto src = open_file_source(path);
   if (!src.ok()) return src.status();
   return read_take(**src, options, warnings);
