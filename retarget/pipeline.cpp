@@ -382,21 +382,8 @@ Status copy_from_reference(const RetargetRig& rig, MarkerTake take, const std::s
                    .cwiseMin(1.0)
                    .matrix();
   }
-  double sum = 0, mx = 0;
-  long count = 0;
   const Eigen::Map<const Eigen::VectorXd> y0(rig.binding.points.data(), rig.binding.points.size());
-  for (Eigen::Index f = 0; f < t; ++f) {
-    const Eigen::VectorXd p = y0 + rig.copy_deltas * w.col(f);
-    for (Eigen::Index i = 0; i + 2 < targets.rows(); i += 3) {
-      const Eigen::Vector3d y = targets.block<3, 1>(i, f);
-      if (y.hasNaN()) continue;
-      const double e = (y - p.segment<3>(i)).norm();
-      sum += e * e, mx = std::max(mx, e), ++count;
-    }
-  }
-  const double mm = rig.map->mesh_unit_mm;
-  report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * mm;
-  report.max_error_mm = mx * mm;
+  shape_fit(y0, rig.copy_deltas, w, targets, rig.map->mesh_unit_mm, report);
   report.jitter = ref_report.jitter;
   weight_statistics(rig.copy_semantics, w, report);
   weight_channels(rig.binding, std::move(w), clip);

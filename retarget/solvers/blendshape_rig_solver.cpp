@@ -188,10 +188,17 @@ void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solv
   // ones: y0 + D w) against the markers present.
   Eigen::MatrixXd shown = solver.D;
   if (aligned) shown = solver.D * semantics.range_scale.cwiseInverse().asDiagonal();
+  shape_fit(solver.y0, shown, w, targets, b.map->mesh_unit_mm, report);
+}
+
+void shape_fit(const Eigen::VectorXd& y0, const Eigen::MatrixXd& d, const Eigen::MatrixXd& w,
+               const Eigen::MatrixXd& targets, double mm, ClipReport& report) {
   double sum = 0, mx = 0;
   long count = 0;
+  Eigen::VectorXd p(y0.size());
   for (Eigen::Index t = 0; t < w.cols(); ++t) {
-    const Eigen::VectorXd p = solver.y0 + shown * w.col(t);
+    p.noalias() = d * w.col(t);
+    p += y0;
     for (Eigen::Index i = 0; i + 2 < targets.rows(); i += 3) {
       const Eigen::Vector3d y = targets.block<3, 1>(i, t);
       if (y.hasNaN()) continue;
@@ -199,8 +206,8 @@ void finish_blendshape_weights(const RigBinding& b, const BlendshapeSolver& solv
       sum += e * e, mx = std::max(mx, e), ++count;
     }
   }
-  report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * b.map->mesh_unit_mm;
-  report.max_error_mm = mx * b.map->mesh_unit_mm;
+  report.fit_rmse_mm = (count ? std::sqrt(sum / count) : 0) * mm;
+  report.max_error_mm = mx * mm;
 }
 
 void weight_statistics(const TargetSemantics& sem, const Eigen::MatrixXd& w, ClipReport& r) {

@@ -40,6 +40,11 @@ void weight_channels(const RigBinding& binding, Eigen::MatrixXd&& weights, Anima
 void weight_statistics(const TargetSemantics& semantics, const Eigen::MatrixXd& weights,
                        ClipReport& report);
 
+// The fit of weights as the character shows them: y0 + d w (d: 3N x K, w: K x T) against
+// targets (3N x T, NaN = missing), into report's fit_rmse_mm and max_error_mm (mm per unit).
+void shape_fit(const Eigen::VectorXd& y0, const Eigen::MatrixXd& d, const Eigen::MatrixXd& w,
+               const Eigen::MatrixXd& targets, double mm, ClipReport& report);
+
 // Fills report's fit numbers from mesh-unit values (mm = the map's mesh_unit_mm).
 inline void set_fit(ClipReport& report, double mm, double rmse, double max_error, double jitter,
                     Eigen::Index frames) {
