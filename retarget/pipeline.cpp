@@ -455,11 +455,11 @@ namespace {
 // value, or its error; every later caller gets the same.
 template <class T, class Work>
 void once(std::mutex& mu, bool& done, Expected<std::shared_ptr<const T>>& result,
-          std::atomic<int>& counter, const Work& work) {
+          std::atomic<int>* counter, const Work& work) {
   std::lock_guard<std::mutex> lock(mu);
   if (done) return;
   auto r = work();
-  ++counter;
+  if (counter) ++*counter;
   if (r.ok())
     result = std::shared_ptr<const T>(std::make_shared<T>(std::move(*r)));
   else
@@ -480,7 +480,7 @@ Expected<std::shared_ptr<const RetargetRig>> ReferenceShare::rig(
     const std::function<Expected<RetargetRig>()>& bind) {
   const std::shared_ptr<Pending> p =
       slot(rigs_, character + "\n" + map + "\n" + pointer_text(head_space));
-  once(p->mu, p->done, p->rig, rigs_bound_, bind);
+  once(p->mu, p->done, p->rig, nullptr, bind);
   std::lock_guard<std::mutex> lock(p->mu);
   return p->rig;
 }
@@ -489,7 +489,7 @@ Expected<std::shared_ptr<const ReferenceShare::Clip>> ReferenceShare::clip(
     const RetargetRig* reference, const std::string& name,
     const std::function<Expected<Clip>()>& solve) {
   const std::shared_ptr<Pending> p = slot(clips_, name + "\n" + pointer_text(reference));
-  once(p->mu, p->done, p->clip, clips_solved_, solve);
+  once(p->mu, p->done, p->clip, &clips_solved_, solve);
   std::lock_guard<std::mutex> lock(p->mu);
   return p->clip;
 }

@@ -96,7 +96,6 @@ class ReferenceShare {
                                              const std::function<Expected<Clip>()>& solve);
   // Drops the clips named `name` (every character that needs them has them).
   void forget(const std::string& name);
-  int rigs_bound() const { return rigs_bound_; }      // reference rigs bound so far
   int clips_solved() const { return clips_solved_; }  // clips solved on them so far
 
  private:
@@ -105,7 +104,7 @@ class ReferenceShare {
                                 const std::string& key);
   std::mutex mu_;
   std::map<std::string, std::shared_ptr<Pending>> rigs_, clips_;
-  std::atomic<int> rigs_bound_{0}, clips_solved_{0};
+  std::atomic<int> clips_solved_{0};
 };
 
 }  // namespace rigcast
