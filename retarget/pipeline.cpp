@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "rigcast/retarget/solvers/rig_bindings.h"
 #include "rigcast/retarget/surface_points.h"
@@ -106,7 +107,15 @@ Expected<RetargetRig> retarget_rig(const std::string& character, const std::stri
 }
 
 namespace {
-Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space);
+// An actor take as the binding sees it: in a PCA basis's head space when there is one.
+Expected<MarkerTake> read_actor_take(const std::string& path, const std::vector<std::string>& names,
+                                     const StabilizeSettings* head_space) {
+  if (head_space && !head_space->stable_markers.empty())
+    return prepared_take(path, *head_space, names, {}, nullptr);
+  return read_take(path);
+}
+Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space,
+                       const MarkerTake* neutral);
 Status bind_reference(RetargetRig& rig, const StabilizeSettings* head_space, ReferenceShare* share);
 Status copy_from_reference(const RetargetRig& rig, MarkerTake take, const std::string& name,
                            const Eigen::MatrixXd& targets, AnimationClip& clip, ClipReport& report,
@@ -127,17 +136,13 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
   for (const auto& mc : m.markers) names.push_back(mc.name);
 
   // Source neutral pose.
+  std::optional<MarkerTake> neutral;
   if (!m.neutral_take.empty()) {
     const std::string take_path = m.neutral_take_path();
     std::vector<std::string> all = names;
     for (const auto& s : m.stabilize)
       if (std::find(all.begin(), all.end(), s) == all.end()) all.push_back(s);
-    Expected<MarkerTake> take = InvalidInput("");
-    if (head_space && !head_space->stable_markers.empty()) {
-      take = prepared_take(take_path, *head_space, names, {}, nullptr);
-    } else {
-      take = read_take(take_path);
-    }
+    Expected<MarkerTake> take = read_actor_take(take_path, names, head_space);
     if (!take.ok()) {
       // A relative path is the map's folder's: say so, since a copied map keeps its old one.
       std::string where;
@@ -149,6 +154,10 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                 "; fix the path or move the map back)";
       return InvalidInput(m.file + ": neutral.take: " + take.status().message() + where);
     }
+    // The default range of motion is this take: keep it rather than read it again.
+    if (m.reference.empty() && m.solver.number("range_mode") > 0 &&
+        m.solver.names("range_takes").empty())
+      neutral = *take;
     auto p = frame_points(*take, m.neutral_frame, names, m.file + ": neutral " + take_path);
     if (!p.ok()) return p.status();
     rig.source_neutral = *p;
@@ -187,7 +196,8 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
     RIGCAST_RETURN_IF_ERROR(bind_reference(rig, head_space, share));
     return rig;
   }
-  if (m.solver.number("range_mode") > 0) RIGCAST_RETURN_IF_ERROR(range_of_motion(rig, head_space));
+  if (m.solver.number("range_mode") > 0)
+    RIGCAST_RETURN_IF_ERROR(range_of_motion(rig, head_space, neutral ? &*neutral : nullptr));
   auto solver = make_rig_solver(m.solver_type, rig.binding);
   if (!solver.ok()) {
     // An unknown type can only come from the caller (the map's is checked when it is read).
@@ -228,25 +238,23 @@ Expected<Eigen::MatrixXd> warped_markers(const RetargetRig& rig, MarkerTake& tak
 
 // The actor's range of motion for the binding: every frame of the map's solver.range_takes
 // (paths relative to the map), or of its neutral take when it names none, warped. Read once per
-// binding: a line's own loudness never changes it.
-Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space) {
+// binding: a line's own loudness never changes it. `neutral`: the neutral take already read,
+// used when the map names no range takes.
+Status range_of_motion(RetargetRig& rig, const StabilizeSettings* head_space,
+                       const MarkerTake* neutral) {
   const CorrespondenceMap& m = *rig.map;
   std::vector<std::string> paths;
-  for (const auto& t : m.solver.names("range_takes"))
-    paths.push_back(std::filesystem::path(t).is_absolute() || m.file.empty()
-                        ? t
-                        : (std::filesystem::path(m.file).parent_path() / t).string());
+  for (const auto& t : m.solver.names("range_takes")) paths.push_back(m.resolve(t));
   if (paths.empty() && !m.neutral_take.empty()) paths.push_back(m.neutral_take_path());
+  std::vector<std::string> names;
+  for (const auto& mc : m.markers) names.push_back(mc.name);
   std::vector<Eigen::MatrixXd> parts;
   Eigen::Index frames = 0;
   for (const auto& path : paths) {
-    std::vector<std::string> names;
-    for (const auto& mc : m.markers) names.push_back(mc.name);
-    Expected<MarkerTake> take = InvalidInput("");
-    if (head_space && !head_space->stable_markers.empty())
-      take = prepared_take(path, *head_space, names, {}, nullptr);
-    else
-      take = read_take(path);
+    Expected<MarkerTake> take =
+        neutral && paths.size() == 1 && m.solver.names("range_takes").empty()
+            ? Expected<MarkerTake>(*neutral)
+            : read_actor_take(path, names, head_space);
     if (!take.ok())
       return InvalidInput(m.file + ": solver.range_takes: " + take.status().message());
     auto w = warped_markers(rig, *take, path);
