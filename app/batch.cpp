@@ -195,7 +195,10 @@ Status run_batch(const BatchOptions& o, BatchSummary* summary, std::vector<std::
   chars.resize(m.characters.size());
   for (size_t c = 0; c < m.characters.size(); ++c) {
     chars[c].map = load_correspondence_map(m.characters[c].map);
-    if (chars[c].map.ok()) apply_overrides(m.characters[c], *chars[c].map);
+    if (chars[c].map.ok()) {
+      apply_overrides(m.characters[c], *chars[c].map);
+      chars[c].map->any_character = m.characters[c].any_character;
+    }
     if (chars[c].map.ok() && log)
       for (const auto& w : chars[c].map->warnings) log->push_back("warning: " + w);
   }

@@ -129,7 +129,8 @@ Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std:
     const json& e = chars[i];
     const std::string f = "characters[" + std::to_string(i) + "]";
     if (!e.is_object()) return r.error(f, "an object", e);
-    RIGCAST_RETURN_IF_ERROR(r.known_keys(e, f, {"name", "file", "neutral", "map", "solver"}));
+    RIGCAST_RETURN_IF_ERROR(
+        r.known_keys(e, f, {"name", "file", "neutral", "map", "solver", "any_character"}));
     BatchCharacter c;
     RIGCAST_RETURN_IF_ERROR(r.name(e.value("name", json()), f + ".name", c.name));
     if (!char_names.insert(c.name).second)
@@ -140,6 +141,11 @@ Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std:
     RIGCAST_RETURN_IF_ERROR(r.path(e.value("map", json()), f + ".map", c.map));
     if (e.contains("solver"))
       RIGCAST_RETURN_IF_ERROR(parse_solver(r, e["solver"], f + ".solver", c, file));
+    if (e.contains("any_character")) {
+      if (!e["any_character"].is_boolean())
+        return r.error(f + ".any_character", "true or false", e["any_character"]);
+      c.any_character = e["any_character"].get<bool>();
+    }
     m.characters.push_back(std::move(c));
   }
 

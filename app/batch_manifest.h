@@ -10,8 +10,10 @@
 //      "map": "characters/male08.map.json",           // correspondence map
 //      "solver": {"type": "blendshape", "l2": 0, "l1": 0, "smoothing": 0,   // optional:
 //                 "targets": ["jawOpen"], "bounds": {"jawOpen": [0, 1]},    // overrides the
-//                 "fixed": {"eyeBlink_L": 0}}}                              // map's "solver"
+//                 "fixed": {"eyeBlink_L": 0}},                              // map's "solver"
 //                 (any setting a registered solver declares: `rigcast map schema`)
+//      "any_character": false}                        // optional: the map may be one made for
+//                                                     // another character (its made_for)
 //   ],
 //   "basis": "basis.json", "speaker": "cheeks",       // optional defaults for "params" lines
 //   "lines": [                                        // at least one; names unique
@@ -49,6 +51,7 @@ namespace rigcast {
 
 struct BatchCharacter {
   std::string name, file, neutral, map;  // paths resolved
+  bool any_character = false;            // the map may be one made for another character
   // Overrides of the map's solver settings; only the keys present in the manifest apply.
   std::string solver_type;
   std::set<std::string> solver_keys;  // the settings the manifest gives (declared ones only)

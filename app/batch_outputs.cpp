@@ -5,14 +5,16 @@
 #include <set>
 
 #include "rigcast/app/batch_run.h"
+#include "rigcast/core/atomic_file.h"
 
 namespace rigcast::batch_detail {
 namespace {
 
 namespace fs = std::filesystem;
 
-// Removes <name>.tmp.XXXXXX files (write_file_atomic's) that a killed run left beside the given
-// files; only those, so other shards' temporaries in the same folder are left alone.
+// Removes <name>.tmp.XXXXXX files (is_temporary_of: every temporary rigcast names) that a killed
+// run left beside the given files; only those, so other shards' temporaries in the same folder are
+// left alone.
 void remove_stale_temporaries(const std::vector<std::string>& files) {
   std::map<fs::path, std::set<std::string>> by_dir;
   for (const auto& f : files) {
@@ -25,8 +27,9 @@ void remove_stale_temporaries(const std::vector<std::string>& files) {
     for (fs::directory_iterator it(dir.empty() ? "." : dir, ec), end; !ec && it != end;
          it.increment(ec)) {
       const std::string n = it->path().filename().string();
-      if (n.size() < 12 || n.compare(n.size() - 11, 5, ".tmp.") != 0) continue;
-      if (names.count(n.substr(0, n.size() - 11))) stale.push_back(it->path());
+      if (n.size() < 12) continue;
+      const std::string target = n.substr(0, n.size() - 11);
+      if (names.count(target) && is_temporary_of(n, target)) stale.push_back(it->path());
     }
     for (const auto& p : stale) fs::remove(p, ec);
   }

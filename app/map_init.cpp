@@ -291,6 +291,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
                         std::to_string(map.markers.size()) +
                         " (option 'drop' or gaps in the neutral frame left the others out)");
   map.mesh_unit_mm = mesh_unit_mm(*character, mesh, fit->scale);
+  map.made_for = map_origin(o.character, mesh.neutral);
   report_snaps(snaps, map.mesh_unit_mm, log);
   std::error_code ec;
   const auto map_dir = std::filesystem::absolute(o.out).parent_path();

@@ -12,6 +12,7 @@
 #include "rigcast/pca/basis_json.h"
 #include "rigcast/pca/param_take.h"
 #include "rigcast/rig/animated_gltf.h"
+#include "rigcast/rig/character_io.h"
 #include "rigcast/take/take_io.h"
 
 namespace rigcast {
@@ -103,6 +104,17 @@ std::vector<std::string> weight_warnings(const ClipReport& r) {
   return out;
 }
 
+// The character bound to the map (with the caller's leave to use a map made for another).
+Expected<RetargetRig> bind_rig(const RetargetOptions& o, const StabilizeSettings* head_space) {
+  auto character = load_character(o.character, o.neutral);
+  if (!character.ok()) return character.status();
+  auto map = load_correspondence_map(o.map);
+  if (!map.ok()) return map.status();
+  map->any_character = o.any_character;
+  return retarget_rig(std::make_shared<const Character>(std::move(*character)), std::move(*map),
+                      o.solver, head_space);
+}
+
 }  // namespace
 
 Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
@@ -130,8 +142,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
       return InvalidInput(o.basis + ": option 'speaker' '" + o.speaker +
                           "': not a speaker of the basis");
   }
-  auto rig = retarget_rig(o.character, o.neutral, o.map, o.solver,
-                          basis ? &basis->stabilization : nullptr);
+  auto rig = bind_rig(o, basis ? &basis->stabilization : nullptr);
   if (!rig.ok()) return rig.status();
   if (log)
     for (const auto& w : rig->map->warnings) log->push_back("warning: " + w);

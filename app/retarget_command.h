@@ -19,10 +19,11 @@ struct RetargetOptions {
   std::vector<std::string> params;  // or PCA parameter files (with basis + speaker)
   std::string basis, speaker;
   bool static_only = false;
-  std::string solver;       // overrides the map's solver type when set
-  std::string out;          // .glb or .gltf
-  std::string report;       // optional JSON report (+ an HTML page beside it, R.html)
-  std::string preview_dir;  // optional: a contact sheet per clip, <preview_dir>/<clip>.png
+  std::string solver;          // overrides the map's solver type when set
+  bool any_character = false;  // use the map on a character other than the one it was made for
+  std::string out;             // .glb or .gltf
+  std::string report;          // optional JSON report (+ an HTML page beside it, R.html)
+  std::string preview_dir;     // optional: a contact sheet per clip, <preview_dir>/<clip>.png
   TakeReadOptions read;
 };
 

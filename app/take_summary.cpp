@@ -43,17 +43,22 @@ std::string take_summary_text(const MarkerTake& take, const std::string& file) {
     std::snprintf(r, sizeof r, "%g Hz", take.rate_hz);
     rate = r;
   }
+  // Where the units came from: the file, the caller's option, or nothing (mm assumed).
+  const std::string source = meta(take, "units_source"), units = meta(take, "original_units");
+  const std::string from = source == "assumed"  ? "assumed: the file declares no units"
+                           : source == "option" ? "option: " + units
+                                                : "file: " + (units.empty() ? "mm" : units);
   std::snprintf(buf, sizeof buf,
                 "  markers %d, frames %d (first %lld), rate %s, duration %.3f s\n"
-                "  units mm (file: %s), missing %lld marker-frames (%.2f %%)\n",
+                "  units mm (%s), missing %lld marker-frames (%.2f %%)\n",
                 take.marker_count(), take.frame_count(), static_cast<long long>(take.first_frame),
                 rate.c_str(), take.rate_hz > 0 ? take.frame_count() / take.rate_hz : 0.0,
-                meta(take, "original_units").empty() ? "mm" : meta(take, "original_units").c_str(),
-                static_cast<long long>(take.missing_count()),
+                from.c_str(), static_cast<long long>(take.missing_count()),
                 samples > 0 ? 100.0 * take.missing_count() / samples : 0.0);
   out += buf;
   for (const auto& [k, v] : take.metadata)
-    if (k != "source_format" && k != "original_units") out += "  " + k + ": " + v + "\n";
+    if (k != "source_format" && k != "original_units" && k != "units_source")
+      out += "  " + k + ": " + v + "\n";
   out += "  names:";
   for (const auto& n : take.names) out += " " + n;
   out += "\n";

@@ -26,7 +26,10 @@ void add_corpus_options(CLI::App* cmd, CorpusArgs* a) {
       ->delimiter(',');
   cmd->add_option("--drop", a->drop,
                   "Remove markers whose whole name matches this regex (after stabilisation)");
-  cmd->add_option("--units", a->options.read.units, "Units of text takes that do not declare them");
+  cmd->add_option("--units", a->options.read.units,
+                  "Units of takes that do not declare them (mm, cm, m, in)");
+  cmd->add_flag("--override-units", a->options.read.override_units,
+                "Let --units replace the units the files declare");
 }
 
 Status finish_corpus(CorpusArgs& a) {

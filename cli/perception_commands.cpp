@@ -80,7 +80,10 @@ void add_perception_commands(CLI::App& app, Action* action) {
   cmd->add_option("--comparisons", ren->first.comparisons, "Only these comparison ids")
       ->delimiter(',');
   cmd->add_option("--max-frames", ren->first.max_frames, "At most this many frames per video");
-  cmd->add_option("--units", ren->first.read.units, "Units of text takes that do not declare them");
+  cmd->add_option("--units", ren->first.read.units,
+                  "Units of takes that do not declare them (mm, cm, m, in)");
+  cmd->add_flag("--override-units", ren->first.read.override_units,
+                "Let --units replace the units the files declare");
   cmd->callback([ren, action] {
     *action = [ren] {
       PerceptionRenderOptions& o = ren->first;

@@ -22,7 +22,10 @@ struct InfoOptions {
 
 void add_read_options(CLI::App* cmd, TakeReadOptions* read) {
   cmd->add_option("--units", read->units,
-                  "Units of a text take that does not declare them (mm, cm, m)");
+                  "Units of a take that does not declare them (mm, cm, m, in)");
+  cmd->add_flag(
+      "--override-units", read->override_units,
+      "Let --units replace the units the file declares (a file that declares them wrong)");
   cmd->add_option("--scale", read->scale, "Extra factor applied to every coordinate")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--rate", read->rate_hz, "Frame rate in Hz, overriding the file's")

@@ -4,7 +4,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
+#include <chrono>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -52,8 +56,7 @@ Status link_into_place(int fd, const std::string& path) {
   if (errno != EEXIST)
     return IoError(path + ": cannot link the output into place: " + std::strerror(errno));
   for (int attempt = 0; attempt < 100; ++attempt) {
-    const std::string tmp =
-        path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(attempt);
+    const std::string tmp = temporary_name(path, static_cast<unsigned>(attempt));
     if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, tmp.c_str(), AT_SYMLINK_FOLLOW) != 0) {
       if (errno == EEXIST) continue;
       return IoError(path + ": cannot link the output into place: " + std::strerror(errno));
@@ -69,6 +72,30 @@ Status link_into_place(int fd, const std::string& path) {
 }
 
 }  // namespace
+
+std::string temporary_name(const std::string& path, unsigned attempt) {
+  static constexpr char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+  // splitmix64 of the process, the attempt and the clock: distinct names across processes and
+  // attempts without shared state.
+  uint64_t x = (static_cast<uint64_t>(::getpid()) << 32) ^ attempt ^
+               static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  x ^= x >> 31;
+  std::string name = path + ".tmp.";
+  for (int i = 0; i < 6; ++i, x /= 62) name += kAlphabet[x % 62];
+  return name;
+}
+
+bool is_temporary_of(const std::string& name, const std::string& target) {
+  if (name.size() != target.size() + 11 || name.compare(0, target.size(), target) != 0 ||
+      name.compare(target.size(), 5, ".tmp.") != 0)
+    return false;
+  return std::all_of(name.end() - 6, name.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; });
+}
 
 Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write) {
   if (const int ufd = unnamed_file(path); ufd >= 0) {
@@ -88,7 +115,7 @@ Status write_file_atomic(const std::string& path, const std::function<Status(std
     ::close(keep);  // an unlinked file vanishes with its last descriptor
     return s;
   }
-  std::string tmpl = path + ".tmp.XXXXXX";
+  std::string tmpl = path + ".tmp.XXXXXX";  // mkstemp's form of temporary_name
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
   const int fd = ::mkstemp(name.data());

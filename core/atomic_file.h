@@ -19,6 +19,15 @@ Status write_file_atomic(const std::string& path, const std::function<Status(std
 // `text` written to `path` through write_file_atomic; an error names the path.
 Status write_text_atomic(const std::string& path, const std::string& text);
 
+// A name for a temporary file beside `path`: `<path>.tmp.` and six letters or digits, as mkstemp
+// makes them, different for each `attempt` and process. Every temporary rigcast names has this
+// form, so one rule (is_temporary_of) finds what a killed run left.
+std::string temporary_name(const std::string& path, unsigned attempt);
+
+// Whether the file name `name` (no folder) is a temporary of the file named `target` (no folder):
+// `target` + `.tmp.` + six letters or digits.
+bool is_temporary_of(const std::string& name, const std::string& target);
+
 // An error when `output` names the same file as `input` (same path or same inode), so a
 // command never overwrites what it reads.
 Status check_not_same_file(const std::string& input, const std::string& output);

@@ -1,7 +1,9 @@
 #include "rigcast/retarget/correspondence_map.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 
@@ -112,7 +114,71 @@ Status parse_reference(const nlohmann::json& ref, Reader& r, ReferenceRig& out) 
   return Status::Ok();
 }
 
+// "made_for": what the map was made for (see correspondence_map.h).
+Status parse_made_for(const nlohmann::json& o, Reader& r, MapOrigin& out) {
+  if (!o.is_object()) return r.error("made_for", "an object", o);
+  for (auto it = o.begin(); it != o.end(); ++it)
+    if (it.key() != "character" && it.key() != "mesh_vertices" && it.key() != "vertices")
+      return r.error("made_for." + it.key(), "one of the fields character, mesh_vertices, vertices",
+                     it.value());
+  if (o.contains("character"))
+    RIGCAST_RETURN_IF_ERROR(r.string(o["character"], "made_for.character", out.character));
+  RIGCAST_RETURN_IF_ERROR(r.integer(o.value("mesh_vertices", nlohmann::json()),
+                                    "made_for.mesh_vertices", out.mesh_vertices, 1));
+  if (!o.contains("vertices")) return Status::Ok();
+  if (!o["vertices"].is_object())
+    return r.error("made_for.vertices", "an object of [x, y, z] by vertex index", o["vertices"]);
+  for (auto it = o["vertices"].begin(); it != o["vertices"].end(); ++it) {
+    const std::string f = "made_for.vertices." + it.key();
+    int v = -1;
+    const auto [end, ec] = std::from_chars(it.key().data(), it.key().data() + it.key().size(), v);
+    if (ec != std::errc() || end != it.key().data() + it.key().size() || v < 0 ||
+        v >= out.mesh_vertices)
+      return r.error(f, "a vertex index below mesh_vertices", nlohmann::json(it.key()));
+    RIGCAST_RETURN_IF_ERROR(r.vec3(it.value(), f, out.vertices[v]));
+  }
+  return Status::Ok();
+}
+
 }  // namespace
+
+MapOrigin map_origin(const std::string& character, const Eigen::Matrix3Xd& mesh) {
+  MapOrigin o;
+  o.character = std::filesystem::path(character).filename().string();
+  o.mesh_vertices = static_cast<int>(mesh.cols());
+  const int picks = std::min<int>(16, o.mesh_vertices);
+  for (int i = 0; i < picks; ++i) {
+    const int v = static_cast<int>((static_cast<int64_t>(i) * o.mesh_vertices) / picks);
+    o.vertices[v] = mesh.col(v);
+  }
+  return o;
+}
+
+Status check_map_origin(const MapOrigin& origin, const Eigen::Matrix3Xd& mesh, double mesh_unit_mm,
+                        const std::string& map_file, const std::string& character,
+                        const std::string& mesh_name) {
+  if (origin.empty()) return Status::Ok();
+  const std::string made = origin.character.empty() ? "another character" : origin.character;
+  const std::string fix =
+      "; make a map for it (rigcast map init), or give option 'any_character' to use this one "
+      "anyway";
+  if (mesh.cols() != origin.mesh_vertices)
+    return InvalidInput(map_file + ": made_for: made for " + made + " (mesh of " +
+                        std::to_string(origin.mesh_vertices) + " vertices), not for " + character +
+                        " (mesh '" + mesh_name + "' of " + std::to_string(mesh.cols()) +
+                        " vertices)" + fix);
+  double worst = 0;
+  for (const auto& [v, p] : origin.vertices) worst = std::max(worst, (mesh.col(v) - p).norm());
+  worst *= mesh_unit_mm;
+  if (worst > 5.0 || !std::isfinite(worst)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.1f", worst);
+    return InvalidInput(map_file + ": made_for: made for " + made + ", not for " + character +
+                        ": mesh '" + mesh_name + "' has as many vertices, but they sit up to " +
+                        buf + " mm from where they were" + fix);
+  }
+  return Status::Ok();
+}
 
 std::string CorrespondenceMap::mesh_target(const std::string& name) const {
   auto it = target_names.find(name);
@@ -247,11 +313,12 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
   }
   if (j.contains("reference"))
     RIGCAST_RETURN_IF_ERROR(parse_reference(j["reference"], r, m.reference));
+  if (j.contains("made_for")) RIGCAST_RETURN_IF_ERROR(parse_made_for(j["made_for"], r, m.made_for));
   // A top-level key one or two letters from a known one is a typo; other keys ("comment",
   // a pipeline's own) are kept quietly.
   const std::vector<std::string> top = {"format",  "version",      "mesh",      "mesh_unit_mm",
                                         "markers", "neutral",      "stabilize", "rbf",
-                                        "solver",  "target_names", "reference"};
+                                        "solver",  "target_names", "reference", "made_for"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find(top.begin(), top.end(), it.key()) == top.end()) {
       const std::string near = closest_name(it.key(), top);
@@ -353,6 +420,16 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
     j["reference"] = ref;
   } else {
     j.erase("reference");
+  }
+  if (!m.made_for.empty()) {
+    nlohmann::json o = {{"mesh_vertices", m.made_for.mesh_vertices}};
+    if (!m.made_for.character.empty()) o["character"] = m.made_for.character;
+    nlohmann::json v = nlohmann::json::object();
+    for (const auto& [i, p] : m.made_for.vertices) v[std::to_string(i)] = {p.x(), p.y(), p.z()};
+    o["vertices"] = v;
+    j["made_for"] = o;
+  } else {
+    j.erase("made_for");
   }
   return j;
 }

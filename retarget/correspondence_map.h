@@ -22,7 +22,14 @@
 //                 "map": "ref.map.json",              // relative to this map's folder
 //                 "multipliers": {"jawOpen": 1.2},    // optional, by ARKit name: w = m w_ref + o,
 //                 "offsets": {"mouthClose": -0.05}}   // then clamped to [0, 1]
+//   "made_for": {"character": "face.glb",            // optional (map init writes it): what
+//                "mesh_vertices": 4000,              // the map was made for, and a few of the
+//                "vertices": {"0": [x, y, z], ...}}  // mesh's neutral vertices (mesh units)
 // }
+//
+// Binding checks "made_for": a character whose mesh has another vertex count, or whose recorded
+// vertices sit more than 5 mm from where they were, is refused (a map made for another face
+// lands its markers anywhere), unless the caller says any_character.
 //
 // Semantic transfer: with a "reference", a take is solved once on the reference character (a
 // blendshape solve with the reference map) and its ARKit weights are copied by name to this
@@ -67,6 +74,26 @@ struct ReferenceRig {
   bool empty() const { return character.empty(); }
 };
 
+// What a map was made for: the character file's name, its mesh's vertex count and a
+// fingerprint of the mesh (a few neutral vertices, mesh units). Empty (mesh_vertices < 0) in maps
+// made by hand or before it was recorded: those are not checked.
+struct MapOrigin {
+  std::string character;
+  int mesh_vertices = -1;
+  std::map<int, Eigen::Vector3d> vertices;
+  bool empty() const { return mesh_vertices < 0; }
+};
+
+// The origin of a map made on `mesh` (3 x V, mesh units) of the character file `character`:
+// 16 vertices evenly spread over its indices.
+MapOrigin map_origin(const std::string& character, const Eigen::Matrix3Xd& mesh);
+
+// Whether a character's mesh (3 x V, mesh units) is the one `origin` records: an error naming
+// both files when not (`map_file` the map's, `character` the one given).
+Status check_map_origin(const MapOrigin& origin, const Eigen::Matrix3Xd& mesh, double mesh_unit_mm,
+                        const std::string& map_file, const std::string& character,
+                        const std::string& mesh_name);
+
 struct CorrespondenceMap {
   std::string mesh;  // name, or a decimal index
   double mesh_unit_mm = 1.0;
@@ -84,7 +111,9 @@ struct CorrespondenceMap {
   SolverSettings solver = default_solver_settings();
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
   ReferenceRig reference;                           // empty: the character is its own
-  nlohmann::json document;  // the file as read: unknown fields survive a save
+  MapOrigin made_for;                               // empty: not recorded (not checked)
+  bool any_character = false;  // not in the file: the caller's leave to skip the made_for check
+  nlohmann::json document;     // the file as read: unknown fields survive a save
   // Read from the file: what it holds that rigcast ignores but probably meant, one line each
   // ("map.json: solver.smothing: not a setting of any solver (did you mean 'smoothing'?);
   // ignored").

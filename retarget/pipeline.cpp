@@ -179,6 +179,9 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
 
   auto mesh = map_mesh_index(ch, m);
   if (!mesh.ok()) return mesh.status();
+  if (!m.any_character)
+    RIGCAST_RETURN_IF_ERROR(check_map_origin(m.made_for, ch.meshes[*mesh].neutral, m.mesh_unit_mm,
+                                             m.file, ch.file, ch.meshes[*mesh].name));
   auto q = surface_points(ch.meshes[*mesh], m);
   if (!q.ok()) return q.status();
   RbfSettings rs;

@@ -157,6 +157,10 @@ void set_c3d_metadata(const C3dParameters& params, int ptype, bool is_float, dou
   take.metadata["storage"] = is_float ? "float" : "int";
   take.metadata["point_scale"] = std::to_string(scale);
   take.metadata["original_units"] = units;
+  const auto declared = params.strings("POINT", "UNITS");
+  take.metadata["units_source"] =
+      !declared.empty() && !declared[0].empty() && mm_per_unit(declared[0]).ok() ? "file"
+                                                                                 : "assumed";
   if (auto c = params.strings("MANUFACTURER", "COMPANY"); !c.empty())
     take.metadata["manufacturer"] = c[0];
   if (auto c = params.strings("MANUFACTURER", "SOFTWARE"); !c.empty())

@@ -156,9 +156,9 @@ Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOption
 
   // Units and rate from line 1.
   const std::string* length_units = info_value("Length Units");
-  std::string units;
-  Expected<double> factor =
-      text::unit_factor(opt, length_units ? *length_units : "", file, 1, "Length Units", &units);
+  std::string units, units_source;
+  Expected<double> factor = text::unit_factor(opt, length_units ? *length_units : "", file, 1,
+                                              "Length Units", &units, &units_source);
   if (!factor.ok()) return factor.status();
   double rate = 0;
   const char* rate_key = info_value("Export Frame Rate")    ? "Export Frame Rate"
@@ -189,6 +189,7 @@ Expected<MarkerTake> read_motive_csv(const ByteSource& src, const TakeReadOption
   take.valid = std::move(rows.valid);
   take.metadata["source_format"] = "motive-csv";
   take.metadata["original_units"] = units;
+  take.metadata["units_source"] = units_source;
   if (const std::string* v = info_value("Take Name")) take.metadata["take_name"] = *v;
   if (const std::string* v = info_value("Format Version"))
     take.metadata["motive_format_version"] = *v;

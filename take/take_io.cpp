@@ -3,14 +3,17 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <string_view>
 
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/core/units.h"
 #include "rigcast/take/c3d_read.h"
 #include "rigcast/take/c3d_write.h"
 #include "rigcast/take/motive_csv.h"
+#include "rigcast/take/text_lines.h"
 #include "rigcast/take/trc.h"
 #include "rigcast/take/wide_csv.h"
 
@@ -52,6 +55,63 @@ TakeFormat detect_take_format(std::span<const uint8_t> head) {
   return TakeFormat::kUnknown;
 }
 
+namespace {
+
+// The factor on a C3D take read in its POINT:UNITS: options.units where the file declares
+// nothing or (with override_units) the wrong thing, then options.scale.
+Expected<double> c3d_units(const TakeReadOptions& options, const std::string& file,
+                           MarkerTake& take) {
+  if (options.units.empty()) return options.scale;
+  const bool declared = take.metadata["units_source"] == "file";
+  const std::string file_units = declared ? take.metadata["original_units"] : "";
+  std::string units, source;
+  auto to_mm = text::unit_factor(options, file_units, file, 0, "POINT:UNITS", &units, &source);
+  if (!to_mm.ok()) return to_mm.status();
+  const double applied = declared ? *mm_per_unit(file_units) : 1.0;
+  take.metadata["original_units"] = units;
+  take.metadata["units_source"] = source;
+  return *to_mm / applied;
+}
+
+// A face is 100-300 mm wide: a take whose markers span far less, in units it only assumed, is
+// likely in metres, centimetres or inches.
+void check_assumed_units(const MarkerTake& take, const std::string& file, double scale,
+                         std::vector<std::string>* warnings) {
+  const auto it = take.metadata.find("units_source");
+  // A scale is the caller's own factor (Blender units, glue-dot sizes): no guessing then.
+  if (!warnings || it == take.metadata.end() || it->second != "assumed" || scale != 1.0) return;
+  std::vector<double> widths;
+  const int n = take.frame_count(), step = std::max(1, n / 200);
+  for (int f = 0; f < n; f += step) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = -lo;
+    for (int m = 0; m < take.marker_count(); ++m) {
+      if (!take.valid(m, f)) continue;
+      lo = lo.cwiseMin(take.positions.block<3, 1>(3 * m, f));
+      hi = hi.cwiseMax(take.positions.block<3, 1>(3 * m, f));
+    }
+    if (hi.x() >= lo.x()) widths.push_back((hi - lo).maxCoeff());
+  }
+  if (widths.empty() || take.marker_count() < 3) return;
+  std::nth_element(widths.begin(), widths.begin() + widths.size() / 2, widths.end());
+  const double width = widths[widths.size() / 2];
+  if (!(width > 0) || width >= 50) return;
+  std::string likely;
+  for (const auto& [unit, mm] :
+       {std::pair<const char*, double>{"m", 1000}, {"cm", 10}, {"in", 25.4}})
+    if (width * mm >= 100 && width * mm <= 300)
+      likely += std::string(likely.empty() ? "" : " or ") + unit;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "%s: assumed mm (the file declares no units), but its markers span %.3g mm where "
+                "a face is 100-300 mm wide; %s (option 'units'), or its scale (option 'scale')",
+                file.c_str(), width,
+                likely.empty() ? "give the file's units"
+                               : ("it looks like " + likely + ": give the file's units").c_str());
+  warnings->push_back(buf);
+}
+
+}  // namespace
+
 Expected<MarkerTake> read_take(const ByteSource& src, const TakeReadOptions& options,
                                std::vector<std::string>* warnings) {
   uint8_t head[512];
@@ -66,7 +126,11 @@ Expected<MarkerTake> read_take(const ByteSource& src, const TakeReadOptions& opt
   switch (format) {
     case TakeFormat::kC3d:
       take = read_c3d(src, warnings);
-      if (take.ok() && options.scale != 1.0) take->positions *= options.scale;
+      if (take.ok()) {
+        auto factor = c3d_units(options, src.name(), *take);
+        if (!factor.ok()) return factor.status();
+        if (*factor != 1.0) take->positions *= *factor;
+      }
       break;
     case TakeFormat::kTrc:
       take = read_trc(src, options, warnings);
@@ -89,6 +153,7 @@ Expected<MarkerTake> read_take(const ByteSource& src, const TakeReadOptions& opt
   if (options.rate_hz > 0) take->rate_hz = options.rate_hz;
   take->metadata["source_format"] = format_name(format);
   if (Status s = take->Validate(); !s.ok()) return InvalidInput(src.name() + ": " + s.message());
+  check_assumed_units(*take, src.name(), options.scale, warnings);
   return take;
 }
 

@@ -6,9 +6,11 @@
 namespace rigcast {
 
 struct TakeReadOptions {
-  // Units of text formats that do not declare them ("mm", "cm", "m"); empty = the file's own
-  // declaration, or mm where it has none. Overrides a declaration when set.
+  // Units of a take that does not declare them ("mm", "cm", "m", "in"); empty = the file's own
+  // declaration, or mm where it has none. A different declaration is an error unless
+  // override_units is set, for a file known to declare the wrong units.
   std::string units;
+  bool override_units = false;
   double scale = 1.0;    // extra factor after unit conversion (e.g. BlenderFace's glue-dot scale)
   double rate_hz = 0.0;  // > 0: use this frame rate instead of the file's
 };

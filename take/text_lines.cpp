@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <system_error>
@@ -226,21 +227,43 @@ Status write_rows(const MarkerTake& take, char sep, const char* format, std::str
 
 Expected<double> unit_factor(const TakeReadOptions& opt, std::string_view declared,
                              const std::string& file, int64_t line, std::string_view field,
-                             std::string* units_used) {
-  const bool override = !opt.units.empty();
-  const std::string units = override ? opt.units : std::string(declared.empty() ? "mm" : declared);
-  Expected<double> mm = mm_per_unit(units);
-  if (!mm.ok()) {
-    if (override)
-      return InvalidInput(file + ": units option: expected mm, cm, m or in, found " +
-                          quote_for_message(units));
-    if (line > 0)
-      return field_error(file, line, field, "mm, cm, m or in", quote_for_message(units));
-    return InvalidInput(file + ": " + std::string(field) + ": expected mm, cm, m or in, found " +
-                        quote_for_message(units));
+                             std::string* units_used, std::string* source) {
+  const std::string where =
+      line > 0 ? file + ": line " + std::to_string(line) + ": " + std::string(field)
+               : file + ": " + std::string(field);
+  Expected<double> file_mm = 1.0;
+  if (!declared.empty()) {
+    file_mm = mm_per_unit(std::string(declared));
+    if (!file_mm.ok() && (opt.units.empty() || !opt.override_units))
+      return line > 0
+                 ? field_error(file, line, field, "mm, cm, m or in", quote_for_message(declared))
+                 : InvalidInput(where + ": expected mm, cm, m or in, found " +
+                                quote_for_message(declared));
+  }
+  std::string units = declared.empty() ? "mm" : std::string(declared);
+  std::string from = declared.empty() ? "assumed" : "file";
+  double mm = file_mm.ok() ? *file_mm : 1.0;
+  if (!opt.units.empty()) {
+    Expected<double> given = mm_per_unit(opt.units);
+    if (!given.ok())
+      return InvalidInput(file + ": option 'units': expected mm, cm, m or in, found " +
+                          quote_for_message(opt.units));
+    if (!declared.empty() && file_mm.ok() && *given != *file_mm && !opt.override_units) {
+      char ratio[32];
+      std::snprintf(ratio, sizeof ratio, "%g", *given / *file_mm);
+      return InvalidInput(where + ": the file declares " + quote_for_message(declared) +
+                          "; option 'units' " + quote_for_message(opt.units) +
+                          " would scale it by " + ratio +
+                          " (drop option 'units', or add option 'override_units' if the "
+                          "declaration is wrong)");
+    }
+    if (declared.empty() || *given != mm) from = "option";
+    units = opt.units;
+    mm = *given;
   }
   if (units_used) *units_used = units;
-  return *mm * opt.scale;
+  if (source) *source = from;
+  return mm * opt.scale;
 }
 
 namespace {

@@ -119,11 +119,14 @@ Status write_rows(const MarkerTake& take, char sep, const char* format, std::str
                   std::FILE* f);
 
 // Millimetres per file unit, times opt.scale. `declared` is what the file says (empty = it says
-// nothing: mm); opt.units, when set, overrides it. *units_used receives the units applied.
-// `line` and `field` place an unknown declaration in the error (line 0 = no line).
+// nothing: mm is assumed); opt.units applies where the file declares nothing or the same, and
+// replaces a different declaration only with opt.override_units (else an error: a wrong --units
+// would silently scale the take). *units_used receives the units applied, *source where they
+// came from ("file", "assumed" or "option"). `line` and `field` place an unknown declaration in
+// the error (line 0 = no line).
 Expected<double> unit_factor(const TakeReadOptions& opt, std::string_view declared,
                              const std::string& file, int64_t line, std::string_view field,
-                             std::string* units_used);
+                             std::string* units_used, std::string* source = nullptr);
 
 // ---- The data block shared by the readers: one frame per line, markers as x,y,z columns ----
 

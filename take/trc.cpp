@@ -73,8 +73,8 @@ Expected<MarkerTake> read_trc(const ByteSource& src, const TakeReadOptions& opt,
   if (!text::parse_int(v, &num_markers) || num_markers < 0)
     return field_error(file, 3, "NumMarkers", "an integer >= 0", quote_for_message(v));
   RIGCAST_RETURN_IF_ERROR(value_of("Units", &v));
-  std::string units;
-  Expected<double> factor = text::unit_factor(opt, v, file, 3, "Units", &units);
+  std::string units, units_source;
+  Expected<double> factor = text::unit_factor(opt, v, file, 3, "Units", &units, &units_source);
   if (!factor.ok()) return factor.status();
 
   // Line 4: Frame# Time M1 <empty> <empty> M2 ... The names row bounds M, not NumMarkers.
@@ -141,6 +141,7 @@ Expected<MarkerTake> read_trc(const ByteSource& src, const TakeReadOptions& opt,
   take.valid = std::move(rows.valid);
   take.metadata["source_format"] = "trc";
   take.metadata["original_units"] = units;
+  take.metadata["units_source"] = units_source;
   if (!take_name.empty()) take.metadata["take_name"] = take_name;
 
   if (warnings) {

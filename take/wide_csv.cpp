@@ -76,8 +76,8 @@ Expected<MarkerTake> read_wide_csv(const ByteSource& src, const TakeReadOptions&
     return field_error(file, 1, "header", "<marker>_x,<marker>_y,<marker>_z columns",
                        "none in " + quote_for_message(header));
 
-  std::string units;
-  Expected<double> factor = text::unit_factor(opt, "", file, 0, "units", &units);
+  std::string units, units_source;
+  Expected<double> factor = text::unit_factor(opt, "", file, 0, "units", &units, &units_source);
   if (!factor.ok()) return factor.status();
   layout.factor = *factor;
   layout.names = names;
@@ -91,6 +91,7 @@ Expected<MarkerTake> read_wide_csv(const ByteSource& src, const TakeReadOptions&
   take.valid = std::move(rows.valid);
   take.metadata["source_format"] = "csv";
   take.metadata["original_units"] = units;
+  take.metadata["units_source"] = units_source;
   const int n = take.frame_count();
   if (opt.rate_hz > 0) {
     take.rate_hz = opt.rate_hz;

@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # One test executable per library folder (tests/take, tests/rig, ...), mirroring the source tree;
 # tests/cli runs the executable.
-foreach(module take rig media pca retarget perception app cli)
+foreach(module core take rig media pca retarget perception app cli)
   file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp")
   if(NOT srcs)
     continue()

@@ -10,6 +10,7 @@
 
 #include "batch_test_util.h"
 #include "rigcast/app/batch_manifest.h"
+#include "rigcast/core/atomic_file.h"
 #include "rigcast/media/png_image.h"
 
 namespace rigcast {
@@ -237,6 +238,23 @@ TEST_P(Batch, AFailedLineLeavesNoEarlierOutputBehind) {
     // The character's file now holds the 2 good lines only.
     EXPECT_EQ(animation_count(a + "/out/face_A.glb"), 2);
   }
+}
+
+TEST_P(Batch, RemovesTheTemporariesAKilledRunLeft) {
+  // Both forms rigcast makes (mkstemp's and the one used to replace a file in place), beside
+  // an output; another file's temporary and a look-alike stay.
+  const std::string a = setup("a", 2, 1);
+  ASSERT_TRUE(run(a, 1).ok());
+  const std::string out =
+      a + "/out/" + (GetParam() == "per_line" ? "face_A/line_00.glb" : "face_A.glb");
+  const std::string replaced = temporary_name(out, 7), made = out + ".tmp.Ab3xY9";
+  const std::string other = a + "/out/notes.txt.tmp.Ab3xY9", alike = out + ".tmp.12.34";
+  for (const auto& f : {replaced, made, other, alike}) std::ofstream(f) << "x";
+  ASSERT_TRUE(run(a, 1, 1, 1, /*force=*/true).ok());
+  EXPECT_FALSE(fs::exists(replaced)) << replaced;
+  EXPECT_FALSE(fs::exists(made));
+  EXPECT_TRUE(fs::exists(other));
+  EXPECT_TRUE(fs::exists(alike));
 }
 
 TEST_P(Batch, NeverOverwritesAnInput) {

@@ -65,6 +65,7 @@ class BadCommands : public ::testing::Test {
     ok("convert '" + src("samples/animface_cheeks.c3d") + "' take.c3d --frames 0:40");
     ok("pca fit --speaker a=take.c3d --out basis.json");
     ok("pca project --basis basis.json --markers take.c3d --k 6 --speaker a --out p.f32");
+    ok("convert take.c3d take.trc");
     auto map = nlohmann::json::parse(slurp(src("samples/characters/rocketbox_male_08.map.json")));
     map["neutral"]["take"] = d + "/take.c3d";
     write(d + "/map.json", map.dump(1));
@@ -246,6 +247,17 @@ std::vector<Case> cases() {
       {"out_folder_missing", none,
        "retarget --character char.glb --map map.json --markers take.c3d --out nofolder/o.glb",
        "the folder nofolder does not exist"},
+      // Case 1: a map made for another character (its made_for) is refused by name.
+      {"map_made_for_another_character", map_edit([](auto& j) {
+         j["made_for"] = {{"character", "villain.glb"}, {"mesh_vertices", 1234}};
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json: made_for: made for villain.glb (mesh of 1234 vertices), not for char.glb"},
+      // Case 3: --units against what the file declares is refused (unless --override-units).
+      {"units_against_the_file", none, "info take.trc --units m",
+       "take.trc: line 3: Units: the file declares 'mm'; --units 'm' would scale it by 1000"},
+      {"units_against_a_c3d", none, "convert take.c3d o.trc --units cm",
+       "take.c3d: POINT:UNITS: the file declares 'mm'; --units 'cm'"},
       {"map_wrong_version", map_edit([](auto& j) { j["version"] = 2; }),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "version"},
@@ -373,7 +385,8 @@ TEST_F(BadCommands, EveryCaseFailsCleanly) {
     SCOPED_TRACE(c.name);
     const std::string d = dir_->file("case_" + c.name);
     fs::create_directory(d);
-    for (const char* f : {"take.c3d", "basis.json", "p.f32", "p.f32.json", "map.json", "char.glb"})
+    for (const char* f :
+         {"take.c3d", "take.trc", "basis.json", "p.f32", "p.f32.json", "map.json", "char.glb"})
       fs::copy_file(dir_->file(f), d + "/" + f);
     c.setup(d);
     const auto before = listing(d);

@@ -11,6 +11,7 @@
 #include "rigcast/app/map_init.h"
 #include "rigcast/app/retarget_command.h"
 #include "rigcast/retarget/correspondence_map.h"
+#include "rigcast/retarget/pipeline.h"
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
@@ -298,6 +299,73 @@ TEST_F(Retarget, MapInitSnapsMarkersOntoTheSurface) {
   ASSERT_TRUE(q.ok());
   for (size_t i = 0; i < verts.size(); ++i)
     EXPECT_LT((q->col(i) - c->meshes[0].neutral.col(verts[i])).norm(), 1e-5) << names[i];
+}
+
+TEST(MapOrigin, NamesBothCharactersWhenTheMeshDiffers) {
+  Eigen::Matrix3Xd mesh = Eigen::Matrix3Xd::Random(3, 100);
+  const MapOrigin o = map_origin("/a/b/hero.glb", mesh);
+  EXPECT_EQ(o.character, "hero.glb");
+  EXPECT_EQ(o.mesh_vertices, 100);
+  ASSERT_EQ(o.vertices.size(), 16u);
+  EXPECT_EQ(o.vertices.begin()->first, 0);
+  EXPECT_EQ(o.vertices.rbegin()->first, 93);  // 15 * 100 / 16
+  EXPECT_TRUE(check_map_origin(o, mesh, 10, "m.json", "hero.glb", "Head").ok());
+  EXPECT_TRUE(check_map_origin(MapOrigin{}, mesh.leftCols(7), 10, "m.json", "x", "H").ok());
+  Status fewer = check_map_origin(o, mesh.leftCols(99), 10, "m.json", "villain.glb", "Head");
+  EXPECT_EQ(fewer.message(),
+            "m.json: made_for: made for hero.glb (mesh of 100 vertices), not for villain.glb "
+            "(mesh 'Head' of 99 vertices); make a map for it (rigcast map init), or give option "
+            "'any_character' to use this one anyway");
+  Eigen::Matrix3Xd moved = mesh;
+  moved.col(93).x() += 0.45;  // 4.5 mm at 10 mm per unit: the same face
+  EXPECT_TRUE(check_map_origin(o, moved, 10, "m.json", "hero2.glb", "Head").ok());
+  moved.col(93).x() += 0.1;  // 5.5 mm
+  Status far = check_map_origin(o, moved, 10, "m.json", "villain.glb", "Head");
+  EXPECT_NE(far.message().find("m.json: made_for: made for hero.glb, not for villain.glb: mesh "
+                               "'Head' has as many vertices, but they sit up to 5.5 mm from "
+                               "where they were"),
+            std::string::npos)
+      << far.message();
+}
+
+TEST_F(Retarget, AMapMadeForAnotherCharacterIsRefusedUnlessAllowed) {
+  auto c = load_character(dir.file("face"));
+  ASSERT_TRUE(c.ok());
+  const std::vector<int> verts{0, 11, 132, 143, 40, 77};
+  std::vector<std::string> names;
+  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
+  MarkerTake take = make_empty_take(names, 2);
+  take.rate_hz = 60;
+  for (size_t i = 0; i < verts.size(); ++i)
+    for (int f = 0; f < 2; ++f)
+      take.positions.block<3, 1>(3 * i, f) = 10.0 * c->meshes[0].neutral.col(verts[i]);
+  update_validity(take);
+  ASSERT_TRUE(write_take(take, dir.file("neutral.c3d")).ok());
+  MapInitOptions o;
+  o.markers = dir.file("neutral.c3d");
+  o.character = dir.file("face");
+  o.landmarks = {{"M0", 0}, {"M1", 11}, {"M2", 132}, {"M3", 143}};
+  o.stabilize = {"none"};
+  o.out = dir.file("init.json");
+  ASSERT_TRUE(map_init(o, nullptr).ok());
+  auto m = load_correspondence_map(o.out);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->made_for.character, "face");
+  EXPECT_EQ(m->made_for.mesh_vertices, c->meshes[0].neutral.cols());
+  auto same = retarget_rig(std::make_shared<const Character>(*c), *m, "");
+  EXPECT_TRUE(same.ok()) << same.status().message();
+  // Another face with the same vertex count: twice as large.
+  Character other = *c;
+  other.file = "other_face";
+  other.meshes[0].neutral *= 2;
+  auto refused = retarget_rig(std::make_shared<const Character>(other), *m, "");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("made_for: made for face, not for other_face"),
+            std::string::npos)
+      << refused.status().message();
+  m->any_character = true;
+  auto allowed = retarget_rig(std::make_shared<const Character>(other), *m, "");
+  EXPECT_TRUE(allowed.ok()) << allowed.status().message();
 }
 
 // ---- Conformance on the Rocketbox rig ----

@@ -101,6 +101,7 @@ TEST(MotiveCsv, LengthUnits) {
   EXPECT_EQ(cm->metadata.at("original_units"), "Centimeters");
   TakeReadOptions opt;
   opt.units = "mm";  // override the file
+  opt.override_units = true;
   opt.rate_hz = 60;
   Expected<MarkerTake> o = read_text(replaced(kRofuncLayout, "Millimeters", "Meters"), opt);
   ASSERT_TRUE(o.ok());

@@ -132,10 +132,27 @@ TEST(TextLines, UnitFactorAndOptions) {
   EXPECT_EQ(used, "mm");
   opt.units = "m";
   opt.scale = 2.0;
-  f = unit_factor(opt, "cm", "x", 3, "Units", &used);
+  std::string source;
+  f = unit_factor(opt, "cm", "x", 3, "Units", &used, &source);
+  ASSERT_FALSE(f.ok());  // a declaration is not silently replaced
+  EXPECT_NE(f.status().message().find("x: line 3: Units: the file declares 'cm'; option 'units' "
+                                      "'m' would scale it by 100"),
+            std::string::npos)
+      << f.status().message();
+  f = unit_factor(opt, "", "x", 3, "Units", &used, &source);  // nothing declared: the option
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(*f, 2000.0);
+  EXPECT_EQ(source, "option");
+  opt.override_units = true;
+  f = unit_factor(opt, "cm", "x", 3, "Units", &used, &source);
   ASSERT_TRUE(f.ok());
   EXPECT_EQ(*f, 2000.0);
   EXPECT_EQ(used, "m");
+  EXPECT_EQ(source, "option");
+  opt.units.clear();
+  f = unit_factor(opt, "", "x", 3, "Units", &used, &source);
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(source, "assumed");
   opt = {};
   f = unit_factor(opt, "furlong", "x", 3, "Units", &used);
   ASSERT_FALSE(f.ok());

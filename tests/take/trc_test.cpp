@@ -95,17 +95,29 @@ TEST(Trc, ConvertsUnitsAndAppliesOptions) {
   ASSERT_TRUE(m.ok());
   EXPECT_EQ(m->positions(5, 0), 30000.0);
   TakeReadOptions opt;
-  opt.units = "cm";  // overrides the file's mm
+  opt.units = "cm";  // differs from the file's mm: refused, as a silent 10x would be
   opt.scale = 2.0;
   opt.rate_hz = 250;
+  expect_error(read_text(small_trc(kRows), opt),
+               "line 3: Units: the file declares 'mm'; option 'units' 'cm' would scale it by 10 "
+               "(drop option 'units', or add option 'override_units' if the declaration is "
+               "wrong)");
+  opt.units = "Millimeters";  // the same units, spelled otherwise: fine
+  Expected<MarkerTake> same = read_text(small_trc(kRows), opt);
+  ASSERT_TRUE(same.ok()) << same.status().message();
+  EXPECT_EQ(same->positions(5, 0), 60.0);
+  EXPECT_EQ(same->metadata.at("units_source"), "file");
+  opt.units = "cm";
+  opt.override_units = true;  // the user knows the declaration is wrong
   Expected<MarkerTake> o = read_text(small_trc(kRows), opt);
   ASSERT_TRUE(o.ok());
+  EXPECT_EQ(o->metadata.at("units_source"), "option");
   EXPECT_EQ(o->positions(5, 0), 600.0);
   EXPECT_EQ(o->rate_hz, 250.0);
   EXPECT_EQ(o->metadata.at("original_units"), "cm");
   opt = {};
   opt.units = "parsec";
-  expect_error(read_text(small_trc(kRows), opt), "units option: expected mm, cm, m or in");
+  expect_error(read_text(small_trc(kRows), opt), "option 'units': expected mm, cm, m or in");
 }
 
 TEST(Trc, AcceptsPaddingVariants) {
