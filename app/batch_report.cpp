@@ -127,7 +127,8 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
     html << "</tr>\n";
   }
   html << "</table>\n</body></html>\n";
-  RIGCAST_RETURN_IF_ERROR(write_text_atomic(run.report, rep.dump(2) + "\n"));
+  RIGCAST_RETURN_IF_ERROR(write_text_atomic(
+      run.report, rep.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"));
   const std::string html_path = (fs::path(run.report).replace_extension(".html")).string();
   RIGCAST_RETURN_IF_ERROR(write_text_atomic(html_path, html.str()));
 

@@ -254,7 +254,8 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     }
   }
   if (!o.report.empty()) {
-    const std::string text = rep.dump(2) + "\n";
+    const std::string text =
+        rep.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
     RIGCAST_RETURN_IF_ERROR(write_text_atomic(o.report, text));
     const std::string html = std::filesystem::path(o.report).replace_extension(".html").string();
     for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, html));

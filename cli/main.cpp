@@ -3,6 +3,7 @@
 #include <exception>
 
 #include "rigcast/cli/command.h"
+#include "rigcast/core/printable.h"
 
 namespace rigcast::cli {
 
@@ -30,22 +31,23 @@ std::string flag_names(std::string message) {
 
 int report(const Status& status) {
   if (status.ok()) return 0;
+  // One line of valid UTF-8, whatever bytes a damaged file put in the message.
   std::string msg = flag_names(status.message());
   for (char& c : msg)
     if (c == '\n' || c == '\r') c = ' ';
-  std::fprintf(stderr, "rigcast: %s\n", msg.c_str());
+  std::fprintf(stderr, "rigcast: %s\n", printable(msg).c_str());
   return status.code() == StatusCode::kInternal ? 1 : 2;
 }
 
 int print_log(const Status& s, const std::vector<std::string>& log) {
   if (s.ok())
-    for (const auto& line : log) std::printf("%s\n", flag_names(line).c_str());
+    for (const auto& line : log) std::printf("%s\n", printable(flag_names(line)).c_str());
   return report(s);
 }
 
 void print_warnings(const std::vector<std::string>& warnings) {
   for (const auto& w : warnings)
-    std::fprintf(stderr, "rigcast: warning: %s\n", flag_names(w).c_str());
+    std::fprintf(stderr, "rigcast: warning: %s\n", printable(flag_names(w)).c_str());
 }
 
 }  // namespace rigcast::cli

@@ -143,7 +143,9 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->callback([json_out, action] {
     *action = [json_out] {
       if (*json_out)
-        std::printf("%s\n", rig_solver_schema().dump(2).c_str());
+        std::printf("%s\n", rig_solver_schema()
+                                .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                                .c_str());
       else
         std::fputs(solver_settings_text().c_str(), stdout);
       return 0;

@@ -8,6 +8,7 @@
 #include "rigcast/app/take_convert.h"
 #include "rigcast/app/take_summary.h"
 #include "rigcast/cli/command.h"
+#include "rigcast/core/printable.h"
 #include "rigcast/rig/character_io.h"
 #include "rigcast/take/take_io.h"
 
@@ -37,14 +38,14 @@ int run_character_info(const InfoOptions& o) {
   if (!c.ok()) return report(c.status());
   const nlohmann::json j = character_summary_json(*c);
   if (o.json) {
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
     return 0;
   }
   std::printf("%s: %s character, %zu nodes, %zu skins, %zu animations\n", o.file.c_str(),
               c->format.c_str(), c->nodes.size(), c->skins.size(), c->animations.size());
   for (const auto& m : c->meshes)
-    std::printf("  mesh '%s': %lld vertices, %lld triangles, %zu morph targets\n", m.name.c_str(),
-                static_cast<long long>(m.neutral.cols()),
+    std::printf("  mesh '%s': %lld vertices, %lld triangles, %zu morph targets\n",
+                printable(m.name).c_str(), static_cast<long long>(m.neutral.cols()),
                 static_cast<long long>(m.triangles.cols()), m.targets.size());
   return 0;
 }
@@ -56,10 +57,18 @@ int run_info(const InfoOptions& o) {
   if (!take.ok()) return report(take.status());
   for (std::string& w : warnings) w = flag_names(std::move(w));
   if (o.json) {
-    std::printf("%s\n", take_summary_json(*take, o.file, warnings).dump(2).c_str());
+    std::printf("%s\n", take_summary_json(*take, o.file, warnings)
+                            .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                            .c_str());
   } else {
     print_warnings(warnings);
-    std::fputs(take_summary_text(*take, o.file).c_str(), stdout);
+    // Names come from the file: each line printed as valid UTF-8.
+    const std::string text = take_summary_text(*take, o.file);
+    for (size_t at = 0, end; at < text.size(); at = end + 1) {
+      end = text.find('\n', at);
+      if (end == std::string::npos) end = text.size();
+      std::printf("%s\n", printable(std::string_view(text).substr(at, end - at)).c_str());
+    }
   }
   return 0;
 }

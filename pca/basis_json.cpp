@@ -51,23 +51,25 @@ std::string render(const json& top, const std::vector<std::string>& order) {
   std::string out = "{\n";
   for (size_t i = 0; i < order.size(); ++i) {
     const json& v = top.at(order[i]);
-    out += "  " + json(order[i]).dump() + ": ";
+    out += "  " + json(order[i]).dump(-1, ' ', false, json::error_handler_t::replace) + ": ";
     const bool nested =
         v.is_array() && !v.empty() && (v.front().is_array() || v.front().is_object());
     if (nested) {
       out += "[\n";
       for (size_t j = 0; j < v.size(); ++j)
-        out += "    " + v[j].dump() + (j + 1 < v.size() ? ",\n" : "\n");
+        out += "    " + v[j].dump(-1, ' ', false, json::error_handler_t::replace) +
+               (j + 1 < v.size() ? ",\n" : "\n");
       out += "  ]";
     } else if (v.is_object()) {
       out += "{\n";
       size_t j = 0;
       for (auto it = v.begin(); it != v.end(); ++it, ++j)
-        out += "    " + json(it.key()).dump() + ": " + it.value().dump() +
+        out += "    " + json(it.key()).dump(-1, ' ', false, json::error_handler_t::replace) + ": " +
+               it.value().dump(-1, ' ', false, json::error_handler_t::replace) +
                (j + 1 < v.size() ? ",\n" : "\n");
       out += "  }";
     } else {
-      out += v.dump();
+      out += v.dump(-1, ' ', false, json::error_handler_t::replace);
     }
     out += i + 1 < order.size() ? ",\n" : "\n";
   }

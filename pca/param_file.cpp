@@ -42,7 +42,7 @@ Status write_param_file(const std::string& path, const Eigen::MatrixXd& params,
   j["speaker"] = info.speaker;
   j["basis_hash"] = info.basis_hash;
   j["source"] = info.source;
-  const std::string text = j.dump(2) + "\n";
+  const std::string text = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
   return write_file_atomic(path + ".json", [&](std::FILE* f) -> Status {
     return std::fwrite(text.data(), 1, text.size(), f) == text.size()
                ? Status::Ok()

@@ -243,7 +243,9 @@ Status write_perception_plan(const PerceptionPlan& plan, const std::string& dir)
         write_text_atomic(fs::path(dir) / subject_file_name(s + 1, plan.subjects), list));
   }
   RIGCAST_RETURN_IF_ERROR(write_text_atomic(fs::path(dir) / "key.csv", key));
-  RIGCAST_RETURN_IF_ERROR(write_text_atomic(fs::path(dir) / "plan.json", j.dump(2) + "\n"));
+  RIGCAST_RETURN_IF_ERROR(
+      write_text_atomic(fs::path(dir) / "plan.json",
+                        j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"));
   // Playlists of an earlier plan with more subjects would outlive it: remove them.
   std::set<std::string> current;
   for (int s = 1; s <= plan.subjects; ++s) current.insert(subject_file_name(s, plan.subjects));

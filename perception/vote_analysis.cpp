@@ -321,7 +321,7 @@ std::string chosen_json(const VoteAnalysis& a) {
   j["pairs"] = a.pairs.size();
   j["significant_pairs"] = sig;
   j["significant_pairs_bonferroni"] = sigb;
-  return j.dump(2) + "\n";
+  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 std::string report_html(const VoteAnalysis& a, const std::string& fig5, const std::string& source) {

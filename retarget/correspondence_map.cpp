@@ -16,6 +16,10 @@
 namespace rigcast {
 namespace {
 
+// A face in mm lies within a kilometre of its origin; past that, coordinates are a unit or
+// export mistake, and their squares overflow the warp's arithmetic.
+constexpr double kMaxPositionMm = 1e6;
+
 class Reader {
  public:
   Reader(const std::string& file) : file_(file) {}
@@ -261,6 +265,9 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
     for (auto it = n["positions"].begin(); it != n["positions"].end(); ++it) {
       Eigen::Vector3d p;
       RIGCAST_RETURN_IF_ERROR(r.vec3(it.value(), "neutral.positions." + it.key(), p));
+      if (p.cwiseAbs().maxCoeff() > kMaxPositionMm)
+        return r.error("neutral.positions." + it.key(),
+                       "coordinates within 1e6 mm of the origin (a face, in mm)", it.value());
       m.neutral_positions[it.key()] = p;
     }
     for (const auto& c : m.markers)

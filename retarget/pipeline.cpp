@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 
@@ -41,8 +42,28 @@ Expected<Eigen::Matrix3Xd> frame_points(const MarkerTake& take, int frame,
       return InvalidInput(what + ": marker '" + names[i] + "' frame " + std::to_string(frame) +
                           ": expected a valid neutral position, found a gap");
     p.col(i) = take.positions.block<3, 1>(3 * m, frame);
+    if (p.col(i).cwiseAbs().maxCoeff() > 1e6) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "[%.6g, %.6g, %.6g]", p(0, i), p(1, i), p(2, i));
+      return InvalidInput(what + ": marker '" + names[i] + "' frame " + std::to_string(frame) +
+                          ": expected a position within 1e6 mm of the origin (a face, in mm), "
+                          "found " +
+                          buf);
+    }
   }
   return p;
+}
+
+// Two markers at one neutral position cannot be told apart by the warp: say which.
+Status distinct_neutral(const Eigen::Matrix3Xd& p, const std::vector<std::string>& names,
+                        const std::string& what) {
+  for (Eigen::Index i = 0; i < p.cols(); ++i)
+    for (Eigen::Index j = i + 1; j < p.cols(); ++j)
+      if ((p.col(i) - p.col(j)).norm() < 1e-6)
+        return InvalidInput(what + ": markers '" + names[i] + "' and '" + names[j] +
+                            "' sit at the same neutral position; expected distinct positions "
+                            "(a copy-paste, or one marker recorded twice?)");
+  return Status::Ok();
 }
 
 // Frames of `take` (its markers in the map's order) for head_motion_mm: up to `count` spread
@@ -161,6 +182,8 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
     auto p = frame_points(*take, m.neutral_frame, names, m.file + ": neutral " + take_path);
     if (!p.ok()) return p.status();
     rig.source_neutral = *p;
+    RIGCAST_RETURN_IF_ERROR(
+        distinct_neutral(rig.source_neutral, names, m.file + ": neutral " + take_path));
     if (!head_space && !m.stabilize.empty()) {
       auto s = frame_points(*take, m.neutral_frame, m.stabilize, m.file + ": stabilize");
       if (!s.ok()) return s.status();
@@ -171,6 +194,8 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
     rig.source_neutral.resize(3, names.size());
     for (size_t i = 0; i < names.size(); ++i)
       rig.source_neutral.col(i) = m.neutral_positions.at(names[i]);
+    RIGCAST_RETURN_IF_ERROR(
+        distinct_neutral(rig.source_neutral, names, m.file + ": neutral.positions"));
     if (!m.stabilize.empty() && !head_space)
       return InvalidInput(m.file +
                           ": stabilize: needs a neutral take (inline positions hold only "

@@ -372,7 +372,7 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
     return Internal(path + ": tinygltf wrote an unreadable document");
   const std::string bin_name = out.stem().string() + ".bin";
   j["buffers"][0] = {{"byteLength", bin.size()}, {"uri", bin_name}};
-  const std::string doc = j.dump(2) + "\n";
+  const std::string doc = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
   const std::string bin_path = (out.parent_path() / bin_name).string();
   RIGCAST_RETURN_IF_ERROR(write_file_atomic(bin_path, [&](std::FILE* f) -> Status {
     return std::fwrite(bin.data(), 1, bin.size(), f) == bin.size()

@@ -167,6 +167,36 @@ void set_c3d_metadata(const C3dParameters& params, int ptype, bool is_float, dou
     take.metadata["software"] = c[0];
 }
 
+// The header and POINT:USED disagree. Where the header's layout cannot be in the file and
+// POINT:USED x POINT:FRAMES fills it exactly (to the last 512-byte block), the parameters are
+// right (points and frames become theirs, frames_differ is dropped); otherwise the header stays
+// the authority. `analog_bytes` and `point_bytes` are per frame and per point.
+void reconcile_points(const C3dParameters& params, uint64_t used, uint64_t analog_bytes,
+                      uint64_t point_bytes, uint64_t bytes, const std::string& file,
+                      std::vector<std::string>* warnings, int& points, uint64_t& frames,
+                      std::string& frames_differ) {
+  const auto pf = params.count("POINT", "FRAMES");
+  const auto need = [&](uint64_t p, uint64_t f) -> uint64_t {
+    const uint64_t per_frame = p * point_bytes + analog_bytes;
+    return f > std::numeric_limits<uint64_t>::max() / std::max<uint64_t>(1, per_frame)
+               ? std::numeric_limits<uint64_t>::max()
+               : f * per_frame;
+  };
+  if (pf && *pf > 0 && used <= 65535 && need(static_cast<uint64_t>(points), frames) > bytes &&
+      need(used, *pf) <= bytes && bytes - need(used, *pf) < kBlock) {
+    warn(warnings, file + ": the header says " + std::to_string(points) + " points x " +
+                       std::to_string(frames) + " frames, more than the file holds; POINT:USED (" +
+                       std::to_string(used) + ") x POINT:FRAMES (" + std::to_string(*pf) +
+                       ") fill it exactly: using them");
+    points = static_cast<int>(used);
+    frames = *pf;
+    frames_differ.clear();
+    return;
+  }
+  warn(warnings, file + ": POINT:USED is " + std::to_string(used) + " but the header says " +
+                     std::to_string(points) + " points; using the header's layout");
+}
+
 }  // namespace
 
 Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* warnings) {
@@ -214,13 +244,10 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
   const double header_rate = c3d_f32(header + 20, proc);
 
   const auto used = params.count("POINT", "USED");
-  const int points = header_points;
+  int points = header_points;
   if (points == 0 || (used && *used == 0))
     return InvalidInput(file + ": POINT:USED: expected at least 1 3D point, found 0 (" +
                         (analog_per_frame ? "an analog-only file" : "no point data") + ")");
-  if (used && *used != static_cast<uint64_t>(header_points))
-    warn(warnings, file + ": POINT:USED is " + std::to_string(*used) + " but the header says " +
-                       std::to_string(header_points) + " points; using the header's layout");
 
   const double scale = params.number("POINT", "SCALE").value_or(header_scale);
   if (!std::isfinite(scale) || scale == 0)
@@ -256,13 +283,20 @@ Expected<MarkerTake> read_c3d(const ByteSource& src, std::vector<std::string>* w
     frames = *actual_end - *actual_start + 1;
   } else if (long_frames && *long_frames > frames) {
     frames = *long_frames;
-  } else if (auto pf = params.count("POINT", "FRAMES"); pf && *pf != frames) {
-    warn(warnings, file + ": POINT:FRAMES (" + std::to_string(*pf) +
-                       ") differs from the header's frame range (" + std::to_string(frames) +
-                       "); using the header");
   }
+  std::string frames_differ;  // said unless the parameters' layout is taken below
+  if (auto pf = params.count("POINT", "FRAMES");
+      pf && *pf != frames && !(actual_start && actual_end && *actual_end >= *actual_start) &&
+      !(long_frames && *long_frames > frames))
+    frames_differ = file + ": POINT:FRAMES (" + std::to_string(*pf) +
+                    ") differs from the header's frame range (" + std::to_string(frames) +
+                    "); using the header";
 
   const uint64_t word = is_float ? 4 : 2;
+  if (used && *used != static_cast<uint64_t>(header_points))
+    reconcile_points(params, *used, analog_per_frame * word, (4 * word), size - data_offset, file,
+                     warnings, points, frames, frames_differ);
+  if (!frames_differ.empty()) warn(warnings, frames_differ);
   const uint64_t stride = (4 * static_cast<uint64_t>(points) + analog_per_frame) * word;
   const uint64_t available = (size - data_offset) / stride;
   if (frames > available) {

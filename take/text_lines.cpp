@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "rigcast/core/huge_pages.h"
+#include "rigcast/core/printable.h"
 #include "rigcast/core/units.h"
 
 namespace rigcast::text {
@@ -138,23 +139,9 @@ void append_number(double v, std::string* out) {
 
 std::string quote_for_message(std::string_view s) {
   constexpr size_t kMax = 40;
-  std::string q = "'";
-  for (size_t i = 0; i < s.size() && i < kMax; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    if (c == '\t') {
-      q += "\\t";
-    } else if (c < 0x20 || c == 0x7f) {
-      static const char kHex[] = "0123456789abcdef";
-      q += "\\x";
-      q += kHex[c >> 4];
-      q += kHex[c & 15];
-    } else {
-      q += static_cast<char>(c);
-    }
-  }
+  std::string q = "'" + printable(s.substr(0, kMax));
   if (s.size() > kMax) q += "...";
-  q += "'";
-  return q;
+  return q + "'";
 }
 
 size_t count_newlines(std::string_view s) {

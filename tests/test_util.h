@@ -27,6 +27,19 @@ inline std::string slurp(const std::string& path) {
   return ss.str();
 }
 
+// Whether `s` is valid UTF-8 by its byte structure (as a terminal or a log parser needs it).
+inline bool valid_utf8(const std::string& s) {
+  for (size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const size_t n = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+    if (n == 0 || i + n > s.size()) return false;
+    for (size_t k = 1; k < n; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) & 0xc0) != 0x80) return false;
+    i += n;
+  }
+  return true;
+}
+
 // A fresh, empty directory under the system temp dir, removed when the object dies.
 class TempDir {
  public:

@@ -253,6 +253,31 @@ std::vector<Case> cases() {
        }),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json: made_for: made for villain.glb (mesh of 1234 vertices), not for char.glb"},
+      // Case 7: an absurd inline neutral position names the field; two markers at one
+      // position name both.
+      {"map_neutral_position_absurd", map_edit([](auto& j) {
+         nlohmann::json pos = nlohmann::json::object();
+         for (size_t i = 0; i < j["markers"].size(); ++i)
+           pos[j["markers"][i]["name"].template get<std::string>()] = {10.0 * i, 5.0 * (i % 3),
+                                                                       0.0};
+         pos[j["markers"][1]["name"].template get<std::string>()] = {1.7e308, 0.0, 0.0};
+         j["neutral"] = {{"positions", pos}};
+         j.erase("stabilize");
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json: neutral.positions.ForeHead_L: expected coordinates within 1e6 mm of the "
+       "origin (a face, in mm), found [1.7e+308"},
+      {"map_neutral_positions_coincide", map_edit([](auto& j) {
+         nlohmann::json pos = nlohmann::json::object();
+         for (size_t i = 0; i < j["markers"].size(); ++i)
+           pos[j["markers"][i]["name"].template get<std::string>()] = {10.0 * i, 0.0, 0.0};
+         pos[j["markers"][1]["name"].template get<std::string>()] = {0.0, 0.0, 0.0};
+         j["neutral"] = {{"positions", pos}};
+         j.erase("stabilize");
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json: neutral.positions: markers 'ForeHead_M' and 'ForeHead_L' sit at the same "
+       "neutral position"},
       // Case 3: --units against what the file declares is refused (unless --override-units).
       {"units_against_the_file", none, "info take.trc --units m",
        "take.trc: line 3: Units: the file declares 'mm'; --units 'm' would scale it by 1000"},
@@ -392,6 +417,7 @@ TEST_F(BadCommands, EveryCaseFailsCleanly) {
     const auto before = listing(d);
     const RunResult r = rigcast(c.args, d);
     EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_TRUE(test::valid_utf8(r.err)) << c.args << ": stderr must be valid UTF-8\n" << r.err;
     std::vector<std::string> errors;
     std::istringstream lines(r.err);
     for (std::string line; std::getline(lines, line);)

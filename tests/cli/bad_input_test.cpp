@@ -204,6 +204,7 @@ void expect_clean_failure(const RunResult& r, const std::string& file, const std
   ASSERT_FALSE(r.err.empty()) << what;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << "\nstderr: " << r.err;
   EXPECT_EQ(r.err.back(), '\n') << what;
+  EXPECT_TRUE(test::valid_utf8(r.err)) << what << ": stderr must be valid UTF-8\n" << r.err;
   EXPECT_NE(r.err.find(file), std::string::npos) << what << ": message must name the file\n"
                                                  << r.err;
 }

@@ -36,6 +36,29 @@ MarkerTake small_take() {
   return take;
 }
 
+TEST(Cli, RawBytesFromAFileAreEscapedNotEchoed) {
+  // Issue 23, case 9: a damaged TRC's units field and a C3D label in Latin-1.
+  test::TempDir dir;
+  std::ofstream(dir.file("t.trc"), std::ios::binary)
+      << "PathFileType\t4\t(X/Y/Z)\tt.trc\n"
+         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+         "100\t100\t1\t1\tm\xe9\xff\x01tres\n"
+         "Frame#\tTime\tA\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n";
+  auto [rc, out] = run("info '" + dir.file("t.trc") + "'", dir);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_TRUE(test::valid_utf8(out)) << out;
+  EXPECT_NE(out.find("'m\\xe9\\xff\\x01tres'"), std::string::npos) << out;
+  MarkerTake take = small_take();
+  take.names[0] = "Ch\xe9n";
+  ASSERT_TRUE(write_take(take, dir.file("l.c3d")).ok());
+  std::tie(rc, out) = run("info --json '" + dir.file("l.c3d") + "'", dir);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_TRUE(test::valid_utf8(out)) << out;
+  std::tie(rc, out) = run("info '" + dir.file("l.c3d") + "'", dir);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_TRUE(test::valid_utf8(out)) << out;
+}
+
 TEST(Cli, VersionAndHelp) {
   test::TempDir dir;
   auto [rc, out] = run("--version", dir);

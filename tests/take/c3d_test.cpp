@@ -195,6 +195,40 @@ TEST(C3dRead, TruncatedDataKeepsWholeFramesAndWarns) {
   EXPECT_NE(warnings[0].find("truncated"), std::string::npos);
 }
 
+TEST(C3dRead, HeaderCountsTheFileCannotHoldGiveWayToParametersThatFillIt) {
+  // Issue 23, case 8: the header claims 65,535 points (and a last frame of 65,535, which the
+  // writer's TRIAL fields override to 580); POINT:USED
+  // (51) x POINT:FRAMES (580) is what the file's size holds.
+  const MarkerTake take = synthetic_take(51, 580, 3, 0);
+  auto bytes = write_to_bytes(take, {});
+  auto patch = [](std::vector<uint8_t>& b) {
+    b[2] = b[3] = 0xff;  // points
+    b[8] = b[9] = 0xff;  // last frame
+  };
+  patch(bytes);
+  std::vector<std::string> warnings;
+  auto back = read_bytes(bytes, &warnings);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->marker_count(), 51);
+  EXPECT_EQ(back->frame_count(), 580);
+  EXPECT_EQ(back->names, take.names);
+  EXPECT_EQ(back->positions, take.positions);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0],
+            "mem.c3d: the header says 65535 points x 580 frames, more than the file holds; "
+            "POINT:USED (51) x POINT:FRAMES (580) fill it exactly: using them");
+  // Leniency only where size and parameters agree: a file cut short of 580 frames keeps the
+  // header's layout, which the file cannot hold either, and is refused.
+  auto cut = write_to_bytes(take, {});
+  patch(cut);
+  cut.resize(cut.size() - 51 * 16 * 20);
+  auto refused = read_bytes(cut, &warnings);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("frames: expected at least 1 frame of 65535 points"),
+            std::string::npos)
+      << refused.status().message();
+}
+
 TEST(C3dRead, FileWrittenThroughTakeIoRoundTrips) {
   TempDir dir;
   const MarkerTake take = synthetic_take(5, 40, 4);
