@@ -21,6 +21,13 @@ void add_retarget_commands(CLI::App& app, Action* action);
 void add_perception_commands(CLI::App& app, Action* action);
 void add_batch_commands(CLI::App& app, Action* action);
 
+// After every add_*: each subcommand's help ends with an example.
+void finish_usage(CLI::App& app);
+// The first --flag in argv that the subcommand it follows does not have, as a message naming
+// the closest one it has ("rigcast retarget: unknown option --charcter (did you mean
+// --character?); see rigcast retarget --help"); empty when every flag is known.
+std::string unknown_flag(CLI::App& app, int argc, char** argv);
+
 // A library message names a caller's option as `option 'name'` (core/status.h); the CLI shows
 // it as the flag, `--name` with underscores as hyphens.
 std::string flag_names(std::string message);

@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
   using namespace rigcast::cli;
   CLI::App app{
       "rigcast: one speech motion model, many characters.\n"
-      "Reads facial motion capture, extracts PCA features, retargets onto rigs."};
+      "Reads facial motion capture, extracts PCA features, retargets onto rigs.",
+      "rigcast"};
   app.set_version_flag("--version", std::string("rigcast ") + RIGCAST_VERSION);
   app.require_subcommand(1);
   Action action;
@@ -65,6 +66,12 @@ int main(int argc, char** argv) {
   add_retarget_commands(app, &action);
   add_perception_commands(app, &action);
   add_batch_commands(app, &action);
+  finish_usage(app);
+  // Before CLI11, which names a missing required option rather than the mistyped one.
+  if (const std::string unknown = unknown_flag(app, argc, argv); !unknown.empty()) {
+    std::fprintf(stderr, "%s\n", unknown.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

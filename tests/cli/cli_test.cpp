@@ -59,6 +59,46 @@ TEST(Cli, RawBytesFromAFileAreEscapedNotEchoed) {
   EXPECT_TRUE(test::valid_utf8(out)) << out;
 }
 
+TEST(Cli, EverySubcommandsHelpSaysRigcastAndShowsAnExample) {
+  test::TempDir dir;
+  for (const char* sub :
+       {"info", "convert", "pca fit", "pca project", "pca reconstruct", "pca evaluate",
+        "perception plan", "perception render", "perception simulate", "perception analyze",
+        "perception wilcoxon", "retarget", "map init", "map preview", "map schema", "batch"}) {
+    auto [rc, out] = run(std::string(sub) + " --help", dir);
+    EXPECT_EQ(rc, 0) << sub;
+    EXPECT_NE(out.find("Usage: rigcast " + std::string(sub)), std::string::npos) << out;
+    const size_t example = out.find("Example:\n  ");
+    ASSERT_NE(example, std::string::npos) << out;
+    EXPECT_NE(out.find("rigcast " + std::string(sub) + " ", example), std::string::npos) << out;
+  }
+  auto [rc, out] = run("retarget --help", dir);
+  EXPECT_NE(out.find("Rig solver: blendshape, bone, hybrid"), std::string::npos) << out;
+  std::tie(rc, out) = run("info --help", dir);
+  EXPECT_NE(out.find("(mm, cm, m, in)"), std::string::npos) << out;
+}
+
+TEST(Cli, AMistypedFlagIsNamedWithTheClosestOne) {
+  // Issue 23, case 10: not "--character is required", not "arguments were not expected".
+  test::TempDir dir;
+  auto [rc, out] = run("retarget --charcter a.glb --map m.json --out o.glb", dir);
+  EXPECT_EQ(rc, 2);
+  EXPECT_EQ(out,
+            "rigcast retarget: unknown option --charcter (did you mean --character?); see "
+            "rigcast retarget --help\n");
+  std::tie(rc, out) =
+      run("retarget --character a.glb --map m.json --marker t.c3d --out o.glb", dir);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("unknown option --marker (did you mean --markers?)"), std::string::npos)
+      << out;
+  std::tie(rc, out) = run("map init --landmrk=A=1", dir);
+  EXPECT_NE(out.find("rigcast map init: unknown option --landmrk (did you mean --landmark?)"),
+            std::string::npos)
+      << out;
+  std::tie(rc, out) = run("info --frobnicate x.c3d", dir);
+  EXPECT_EQ(out, "rigcast info: unknown option --frobnicate; see rigcast info --help\n");
+}
+
 TEST(Cli, VersionAndHelp) {
   test::TempDir dir;
   auto [rc, out] = run("--version", dir);
