@@ -1,5 +1,7 @@
 #include "rigcast/app/take_convert.h"
 
+#include <filesystem>
+
 #include "rigcast/core/atomic_file.h"
 
 namespace rigcast {
@@ -9,7 +11,14 @@ Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warni
   if (format_for_extension(o.output) == TakeFormat::kUnknown)
     return InvalidInput(o.output + ": extension: expected .c3d, .trc or .csv");
   auto take = read_take(o.input, o.read, warnings);
-  if (!take.ok()) return take.status();
+  if (!take.ok()) {
+    // The usual mistake: the output named first.
+    std::error_code ec;
+    if (!std::filesystem::exists(o.input, ec) && std::filesystem::is_regular_file(o.output, ec))
+      return InvalidInput(take.status().message() + " (the input comes first: convert IN OUT; " +
+                          o.output + " exists and would be overwritten)");
+    return take.status();
+  }
   if (!o.drop.empty()) {
     RIGCAST_RETURN_IF_ERROR(drop_markers(*take, o.drop));
     if (take->marker_count() == 0)

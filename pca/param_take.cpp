@@ -18,10 +18,15 @@ Expected<MarkerTake> params_take(const PcaBasis& basis, const std::string& basis
     if (o.columns && o.columns != info.columns)
       return InvalidInput(params_path + ".json: columns is " + std::to_string(info.columns) +
                           " but option 'columns' says " + std::to_string(o.columns));
+    // Coefficients mean nothing on another basis: refuse rather than animate noise.
     if (auto h = basis_hash(basis_file);
-        h.ok() && !info.basis_hash.empty() && *h != info.basis_hash && log)
-      log->push_back("warning: " + params_path + " was projected with another basis (" +
-                     info.basis_hash + ", this one is " + *h + ")");
+        h.ok() && !info.basis_hash.empty() && *h != info.basis_hash)
+      return InvalidInput(params_path +
+                          ".json: basis_hash: the parameters were projected with "
+                          "another basis (" +
+                          info.basis_hash + "; " + basis_file + " is " + *h +
+                          "): give the basis they were made with, or project the take again "
+                          "with this one");
   } else if (sidecar.status().code() == StatusCode::kIoError) {
     if (o.k == 0)
       return InvalidInput(

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <set>
+#include <string_view>
 
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/core/byte_source.h"
@@ -206,7 +207,16 @@ std::string CorrespondenceMap::resolve(const std::string& path) const {
 Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
                                                      const std::string& file) {
   nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded()) return InvalidInput(file + ": expected a JSON document (rigcast-map)");
+  if (j.is_discarded()) {
+    // What it is instead, when it is something a hurried user gives in the map's place.
+    const std::string_view h(text.data(), std::min<size_t>(text.size(), 64));
+    const std::string what =
+        h.substr(0, 4) == "glTF" ? ", found a binary glTF (the character?)"
+        : h.size() > 2 && h[1] == 'P' && h[0] >= 2 && h[0] < 32 ? ", found a C3D file (a take?)"
+        : h.find("PathFileType") != std::string_view::npos      ? ", found a TRC file (a take?)"
+                                                                : "";
+    return InvalidInput(file + ": expected a JSON document (rigcast-map)" + what);
+  }
   if (!j.is_object()) return InvalidInput(file + ": expected a JSON object (rigcast-map)");
   Reader r(file);
   CorrespondenceMap m;

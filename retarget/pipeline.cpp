@@ -202,6 +202,11 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
                           "the solved markers)");
   }
 
+  if (m.markers.size() < 4)
+    return InvalidInput(m.file +
+                        ": markers: expected at least 4 (the warp needs 4 points not in "
+                        "one plane), found " +
+                        std::to_string(m.markers.size()));
   auto mesh = map_mesh_index(ch, m);
   if (!mesh.ok()) return mesh.status();
   if (!m.any_character)

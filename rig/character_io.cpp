@@ -47,6 +47,16 @@ Expected<Character> load_character(const std::string& path, const std::string& n
   const std::string ext = lower_extension(path);
   if (ext == ".gltf" || ext == ".glb" || starts_with_glb_magic(path))
     return load_gltf_character(path);
+  // Files a hurried user gives in the character's place.
+  if (ext == ".c3d" || ext == ".trc" || ext == ".csv")
+    return InvalidInput(path +
+                        ": a marker take; expected a character (.glb, .gltf, .fbx, .dae, "
+                        ".obj or a folder of OBJ shapes): are the character and the takes "
+                        "swapped?");
+  if (ext == ".json")
+    return InvalidInput(path +
+                        ": a JSON file; expected a character (.glb, .gltf, .fbx, .dae, "
+                        ".obj or a folder of OBJ shapes): is it the map?");
   return load_assimp_character(path);
 }
 

@@ -73,6 +73,23 @@ Expected<double> c3d_units(const TakeReadOptions& options, const std::string& fi
   return *to_mm / applied;
 }
 
+// What a file that is not a take looks like it is, for the message.
+std::string other_kind(std::span<const uint8_t> head) {
+  const std::string_view h(reinterpret_cast<const char*>(head.data()), head.size());
+  if (h.substr(0, 4) == "glTF") return "a binary glTF (a character? give it as the character)";
+  if (h.find("Kaydara FBX Binary") == 0)
+    return "an FBX file (a character? give it as the character)";
+  const size_t first = h.find_first_not_of(" \t\r\n");
+  if (first != std::string_view::npos && h[first] == '{') {
+    if (h.find("rigcast-map") != std::string_view::npos) return "a correspondence map (JSON)";
+    if (h.find("asset") != std::string_view::npos)
+      return "a glTF (a character? give it as the character)";
+    return "a JSON document";
+  }
+  if (h.substr(0, 2) == "v " || h.find("\nv ") != std::string_view::npos) return "an OBJ mesh";
+  return "none of them";
+}
+
 // A face is 100-300 mm wide: a take whose markers span far less, in units it only assumed, is
 // likely in metres, centimetres or inches.
 void check_assumed_units(const MarkerTake& take, const std::string& file, double scale,
@@ -145,12 +162,22 @@ Expected<MarkerTake> read_take(const ByteSource& src, const TakeReadOptions& opt
       return InvalidInput(src.name() +
                           ": offset 0: format: expected a C3D (byte 2 = 0x50), TRC "
                           "(PathFileType), Motive CSV (Format Version) or wide CSV "
-                          "(frame,time,<marker>_x,...) file, found none of them");
+                          "(frame,time,<marker>_x,...) file, found " +
+                          other_kind({head, n}));
   }
   if (!take.ok()) return take;
   if (take->frame_count() == 0)
     return InvalidInput(src.name() + ": frames: expected at least 1 frame of marker data, found 0");
   if (options.rate_hz > 0) take->rate_hz = options.rate_hz;
+  // Facial capture runs at 24-360 Hz; far outside that, the rate is likely a mistake.
+  if (warnings && take->rate_hz > 0 && (take->rate_hz < 15 || take->rate_hz > 600)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  ": rate %g Hz is unusual for motion capture (commonly 24-360 Hz); check it "
+                  "(option 'rate' sets it)",
+                  take->rate_hz);
+    warnings->push_back(src.name() + buf);
+  }
   take->metadata["source_format"] = format_name(format);
   if (Status s = take->Validate(); !s.ok()) return InvalidInput(src.name() + ": " + s.message());
   check_assumed_units(*take, src.name(), options.scale, warnings);

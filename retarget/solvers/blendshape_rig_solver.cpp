@@ -100,8 +100,10 @@ Expected<BlendshapeSolver> blendshape_binding(const RigBinding& b, const std::ve
   const CharacterMesh& mesh = c.meshes[b.mesh];
   const int k = static_cast<int>(mesh.targets.size());
   if (k == 0)
-    return InvalidInput(c.file + ": mesh '" + mesh.name +
-                        "': expected morph targets for the blendshape solver, found none");
+    return InvalidInput(
+        c.file + ": mesh '" + mesh.name +
+        "': expected morph targets for the blendshape solver, found none (a skinned face "
+        "with a jaw bone: option 'solver' bone; else a character with blendshapes)");
   std::unordered_map<std::string, int> index;
   for (int i = 0; i < k; ++i) index.emplace(mesh.targets[i].name, i);
   auto find = [&](const std::string& name, const std::string& field) -> Expected<int> {

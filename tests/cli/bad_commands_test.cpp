@@ -66,6 +66,7 @@ class BadCommands : public ::testing::Test {
     ok("pca fit --speaker a=take.c3d --out basis.json");
     ok("pca project --basis basis.json --markers take.c3d --k 6 --speaker a --out p.f32");
     ok("convert take.c3d take.trc");
+    ok("pca fit --speaker b=take.c3d --drop 'Chin.*' --out other_basis.json");
     auto map = nlohmann::json::parse(slurp(src("samples/characters/rocketbox_male_08.map.json")));
     map["neutral"]["take"] = d + "/take.c3d";
     write(d + "/map.json", map.dump(1));
@@ -278,6 +279,44 @@ std::vector<Case> cases() {
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json: neutral.positions: markers 'ForeHead_M' and 'ForeHead_L' sit at the same "
        "neutral position"},
+      // The subcommand pass: files of the wrong kind, arguments in the wrong order, a map
+      // too small to warp, parameters of another basis, a face without shapes.
+      {"character_is_a_take", none,
+       "retarget --character take.c3d --map map.json --markers char.glb --out o.glb",
+       "take.c3d: a marker take; expected a character"},
+      {"map_is_a_character", none,
+       "retarget --character char.glb --map char.glb --markers take.c3d --out o.glb",
+       "char.glb: expected a JSON document (rigcast-map), found a binary glTF"},
+      {"markers_is_a_character", none,
+       "retarget --character char.glb --map map.json --markers char.glb --out o.glb",
+       "char.glb: offset 0: format: expected a C3D"},
+      {"convert_output_first", none, "convert out.trc take.c3d",
+       "(the input comes first: convert IN OUT; take.c3d exists"},
+      {"map_two_markers", map_edit([](auto& j) {
+         j["markers"] = {j["markers"][0], j["markers"][1]};
+         j.erase("stabilize");
+       }),
+       "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
+       "bad.map.json: markers: expected at least 4"},
+      {"params_of_another_basis", none,
+       "pca reconstruct --basis other_basis.json --speaker b --params p.f32 --out o.c3d",
+       "p.f32.json: basis_hash: the parameters were projected with another basis"},
+      {"face_without_shapes",
+       [](const std::string& d) {
+         fs::create_directories(d + "/plain");
+         write(d + "/plain/neutral.obj",
+               "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nv 100 100 100\nf 1 2 3\nf 1 2 4\n"
+               "f 2 3 5\nf 1 3 4\n");
+         write(d + "/plain.map.json",
+               R"({"format": "rigcast-map", "version": 1, "mesh": "0",
+                   "markers": [{"name": "ForeHead_M", "vertex": 0}, {"name": "Chin", "vertex": 1},
+                               {"name": "NoseHead", "vertex": 2}, {"name": "Mouth_Lend", "vertex": 3},
+                               {"name": "Mouth_Rend", "vertex": 4}],
+                   "neutral": {"take": "take.c3d"}})");
+       },
+       "retarget --character plain --map plain.map.json --markers take.c3d --out o.glb",
+       "expected morph targets for the blendshape solver, found none (a skinned face with a jaw "
+       "bone: --solver bone"},
       // Case 3: --units against what the file declares is refused (unless --override-units).
       {"units_against_the_file", none, "info take.trc --units m",
        "take.trc: line 3: Units: the file declares 'mm'; --units 'm' would scale it by 1000"},
@@ -410,8 +449,8 @@ TEST_F(BadCommands, EveryCaseFailsCleanly) {
     SCOPED_TRACE(c.name);
     const std::string d = dir_->file("case_" + c.name);
     fs::create_directory(d);
-    for (const char* f :
-         {"take.c3d", "take.trc", "basis.json", "p.f32", "p.f32.json", "map.json", "char.glb"})
+    for (const char* f : {"take.c3d", "take.trc", "basis.json", "other_basis.json", "p.f32",
+                          "p.f32.json", "map.json", "char.glb"})
       fs::copy_file(dir_->file(f), d + "/" + f);
     c.setup(d);
     const auto before = listing(d);

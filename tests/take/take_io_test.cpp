@@ -65,6 +65,23 @@ TEST(ReadTake, SaysWhenAssumedMillimetresLookLikeAnotherUnit) {
   EXPECT_EQ(given->metadata.at("units_source"), "option");
 }
 
+TEST(ReadTake, AnUnusualRateIsReadWithAWarning) {
+  for (const double rate : {1.0, 1000.0, 60.0}) {
+    TakeReadOptions opt;
+    opt.rate_hz = rate;
+    std::vector<std::string> warnings;
+    ASSERT_TRUE(read_text(face_csv(1.0), opt, &warnings).ok());
+    if (rate == 60.0) {
+      EXPECT_TRUE(warnings.empty()) << warnings[0];
+      continue;
+    }
+    ASSERT_EQ(warnings.size(), 1u) << rate;
+    char want[128];
+    std::snprintf(want, sizeof want, "face.csv: rate %g Hz is unusual for motion capture", rate);
+    EXPECT_EQ(warnings[0].rfind(want, 0), 0u) << warnings[0];
+  }
+}
+
 TEST(ReadTake, UnitsOptionNeverSilentlyReplacesAC3dDeclaration) {
   test::TempDir dir;
   MarkerTake take;
