@@ -1,8 +1,10 @@
 #include "rigcast/app/retarget_command.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "rigcast/app/retarget_preview.h"
@@ -13,6 +15,7 @@
 #include "rigcast/pca/param_take.h"
 #include "rigcast/rig/animated_gltf.h"
 #include "rigcast/rig/character_io.h"
+#include "rigcast/rig/live_link_csv.h"
 #include "rigcast/take/take_io.h"
 
 namespace rigcast {
@@ -104,129 +107,102 @@ std::vector<std::string> weight_warnings(const ClipReport& r) {
   return out;
 }
 
-// The character bound to the map (with the caller's leave to use a map made for another).
-Expected<RetargetRig> bind_rig(const RetargetOptions& o, const StabilizeSettings* head_space) {
-  auto character = load_character(o.character, o.neutral);
-  if (!character.ok()) return character.status();
-  auto map = load_correspondence_map(o.map);
-  if (!map.ok()) return map.status();
-  map->any_character = o.any_character;
-  return retarget_rig(std::make_shared<const Character>(std::move(*character)), std::move(*map),
-                      o.solver, head_space);
+bool is_csv(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".csv";
 }
 
-}  // namespace
-
-Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
-  if (o.takes.empty() == o.params.empty())
-    return InvalidInput(
-        "expected option 'markers' TAKE... or option 'params' P.f32... (one of them)");
-  std::vector<std::string> inputs = o.takes;
-  inputs.insert(inputs.end(), o.params.begin(), o.params.end());
-  inputs.push_back(o.character);
-  inputs.push_back(o.map);
-  for (const auto& in : inputs) {
-    RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.out));
-    if (!o.report.empty()) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.report));
-  }
-  std::optional<PcaBasis> basis;
-  if (!o.params.empty()) {
-    if (o.basis.empty() || o.speaker.empty())
-      return InvalidInput(
-          "option 'params' needs option 'basis' B and option 'speaker' NAME (whose mean "
-          "reconstructs them)");
-    auto b = load_basis(o.basis);
-    if (!b.ok()) return b.status();
-    basis = std::move(*b);
-    if (!basis->mean_of(o.speaker))
-      return InvalidInput(o.basis + ": option 'speaker' '" + o.speaker +
-                          "': not a speaker of the basis");
-  }
-  auto rig = bind_rig(o, basis ? &basis->stabilization : nullptr);
-  if (!rig.ok()) return rig.status();
-  if (log)
-    for (const auto& w : rig->map->warnings) log->push_back("warning: " + w);
-
-  std::vector<AnimationClip> clips;
-  std::vector<ClipReport> reports;
-  std::vector<std::string> previews;          // per clip, the sheet's path (empty without previews)
-  std::vector<Eigen::MatrixXd> warped_clips;  // with previews: what each clip's solve fitted
-  auto run = [&](MarkerTake take, const std::string& name) -> Status {
-    AnimationClip clip;
-    ClipReport report;
-    Eigen::MatrixXd warped;
-    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report,
-                                          o.preview_dir.empty() ? nullptr : &warped));
-    std::string sheet;
-    if (!o.preview_dir.empty()) {
-      // Two takes with one stem make two clips of one name: number the later sheets.
-      std::string stem_name = name;
-      for (int k = 2;
-           std::find(previews.begin(), previews.end(),
-                     (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string()) !=
-           previews.end();
-           ++k)
-        stem_name = name + "_" + std::to_string(k);
-      sheet = (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string();
-      for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, sheet));
-      warped_clips.push_back(std::move(warped));
-    }
-    if (log && report.head_motion_mm > 2.0) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.1f", report.head_motion_mm);
-      log->push_back("warning: " + name + ": the head moves by up to " + buf +
-                     " mm in this take and the map stabilises nothing: name stable markers "
-                     "(forehead, nose bridge) in its \"stabilize\", or the solve explains head "
-                     "motion as expressions");
-    }
-    clips.push_back(std::move(clip));
-    reports.push_back(report);
-    previews.push_back(sheet);
+// The animations as glTF (.glb/.gltf: the character with its clips), or as Live Link Face CSV
+// (.csv: one file per clip; several clips get <stem>_<clip>.csv). `starts` (seconds) are the
+// clips' first frames' times, for the timecodes.
+Status write_animations(const Character& character, const std::vector<AnimationClip>& clips,
+                        const std::vector<double>& starts,
+                        const std::map<std::string, std::string>& target_names,
+                        const std::string& out, const std::vector<std::string>& inputs,
+                        std::vector<std::string>* written) {
+  if (!is_csv(out)) {
+    RIGCAST_RETURN_IF_ERROR(write_animated_gltf(character, clips, out));
+    written->push_back(out);
     return Status::Ok();
-  };
-  for (const auto& path : o.takes) {
-    std::vector<std::string> warnings;
-    auto take = read_take(path, o.read, &warnings);
-    if (!take.ok()) return take.status();
-    if (log)
-      for (const auto& w : warnings) log->push_back("warning: " + w);
-    if (Status s = run(std::move(*take), stem(path)); !s.ok())
-      return InvalidInput(path + ": " + s.message());
   }
-  for (const auto& path : o.params) {
-    ParamTakeOptions po;
-    po.static_only = o.static_only;
-    po.rate_hz = o.read.rate_hz;
-    auto take = params_take(*basis, o.basis, path, *basis->mean_of(o.speaker), po, log);
-    if (!take.ok()) return take.status();
-    if (Status s = run(std::move(*take), stem(path)); !s.ok())
-      return InvalidInput(path + ": " + s.message());
-  }
-  // The preview folder once every clip is solved, before anything is written: a failed run
-  // leaves neither the folder nor the animation; the sheets follow the animation.
-  if (!o.preview_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(o.preview_dir, ec);
-    if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
-  }
-  RIGCAST_RETURN_IF_ERROR(write_animated_gltf(*rig->character, clips, o.out));
-  for (size_t i = 0; i < warped_clips.size(); ++i) {
-    auto p = write_retarget_preview(*rig, clips[i], warped_clips[i], previews[i]);
-    if (!p.ok()) return p.status();
-    warped_clips[i] = Eigen::MatrixXd();
-    if (log) {
-      std::string frames;
-      for (const PreviewFrame& f : p->frames)
-        frames += (frames.empty() ? "" : ", ") + std::to_string(f.frame) +
-                  (f.label.empty() ? "" : " (" + f.label + ")");
-      log->push_back(previews[i] + ": " + std::to_string(p->width) + " x " +
-                     std::to_string(p->height) + " contact sheet, frames " + frames);
+  std::vector<std::pair<std::string, ArkitCurves>> files;
+  const std::filesystem::path base(out);
+  for (size_t i = 0; i < clips.size(); ++i) {
+    auto curves = arkit_curves(character, clips[i], target_names);
+    if (!curves.ok()) return InvalidInput(out + ": " + curves.status().message());
+    curves->start_seconds = i < starts.size() ? std::max(0.0, starts[i]) : 0.0;
+    std::string path = out;
+    if (clips.size() > 1) {
+      const std::string s = base.stem().string() + "_" + clips[i].name;
+      path = (base.parent_path() / (s + ".csv")).string();
+      for (int k = 2;
+           std::any_of(files.begin(), files.end(), [&](const auto& f) { return f.first == path; });
+           ++k)
+        path = (base.parent_path() / (s + "_" + std::to_string(k) + ".csv")).string();
     }
+    for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, path));
+    files.emplace_back(path, std::move(*curves));
   }
+  for (const auto& [path, curves] : files) {
+    RIGCAST_RETURN_IF_ERROR(write_live_link_csv(curves, path));
+    written->push_back(path);
+  }
+  return Status::Ok();
+}
+
+// retarget --weights: ARKit curves (Live Link Face CSV) onto the character by ARKit name; no
+// solve, and a map only for its target_names.
+Status retarget_weights(const RetargetOptions& o, std::vector<std::string>* log) {
+  if (!o.takes.empty() || !o.params.empty())
+    return InvalidInput(
+        "option 'weights' drives the rig directly: give it without option "
+        "'markers' or option 'params'");
+  auto character = load_character(o.character, o.neutral);
+  if (!character.ok()) return character.status();
+  std::map<std::string, std::string> target_names;
+  if (!o.map.empty()) {
+    auto map = load_correspondence_map(o.map);
+    if (!map.ok()) return map.status();
+    target_names = map->target_names;
+  }
+  std::vector<AnimationClip> clips;
+  std::vector<double> starts;
+  std::vector<std::string> inputs = o.weights;
+  inputs.insert(inputs.end(), {o.character, o.map});
+  for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.out));
+  for (const auto& path : o.weights) {
+    auto curves = read_live_link_csv(path, o.read.rate_hz);
+    if (!curves.ok()) return curves.status();
+    auto clip = arkit_clip(*character, *curves, stem(path), target_names);
+    if (!clip.ok()) return clip.status();
+    if (log) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s: %d frames at %g Hz", clip->name.c_str(), clip->frames,
+                    clip->rate_hz);
+      log->push_back(buf);
+    }
+    clips.push_back(std::move(*clip));
+    starts.push_back(curves->start_seconds);
+  }
+  std::vector<std::string> written;
+  RIGCAST_RETURN_IF_ERROR(
+      write_animations(*character, clips, starts, target_names, o.out, inputs, &written));
+  for (const auto& w : written)
+    if (log) log->push_back(w + ": " + std::to_string(clips.size()) + " animation(s)");
+  return Status::Ok();
+}
+
+// The clips' numbers: log lines and warnings, and with option 'report' the JSON and its HTML
+// page.
+Status report_clips(const RetargetOptions& o, const std::string& solver,
+                    const std::vector<ClipReport>& reports,
+                    const std::vector<std::string>& previews,
+                    const std::vector<std::string>& inputs, std::vector<std::string>* log) {
   nlohmann::json rep;
   rep["character"] = o.character;
   rep["map"] = o.map;
-  rep["solver"] = rig->solver_type();
+  rep["solver"] = solver;
   rep["clips"] = nlohmann::json::array();
   for (const ClipReport& r : reports) {
     rep["clips"].push_back({{"name", r.name},
@@ -260,9 +236,142 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     const std::string html = std::filesystem::path(o.report).replace_extension(".html").string();
     for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, html));
     RIGCAST_RETURN_IF_ERROR(
-        write_text_atomic(html, retarget_report_html(o, rig->solver_type(), reports, previews)));
+        write_text_atomic(html, retarget_report_html(o, solver, reports, previews)));
   }
-  if (log) log->push_back(o.out + ": " + std::to_string(clips.size()) + " animation(s)");
+  return Status::Ok();
+}
+
+// The character bound to the map (with the caller's leave to use a map made for another).
+Expected<RetargetRig> bind_rig(const RetargetOptions& o, const StabilizeSettings* head_space) {
+  auto character = load_character(o.character, o.neutral);
+  if (!character.ok()) return character.status();
+  auto map = load_correspondence_map(o.map);
+  if (!map.ok()) return map.status();
+  map->any_character = o.any_character;
+  return retarget_rig(std::make_shared<const Character>(std::move(*character)), std::move(*map),
+                      o.solver, head_space);
+}
+
+}  // namespace
+
+Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
+  if (!o.weights.empty()) return retarget_weights(o, log);
+  if (o.takes.empty() == o.params.empty())
+    return InvalidInput(
+        "expected option 'markers' TAKE..., option 'params' P.f32... or option 'weights' "
+        "CAPTURE.csv... (one of them)");
+  if (o.map.empty()) return InvalidInput("option 'map': expected a correspondence map");
+  std::vector<std::string> inputs = o.takes;
+  inputs.insert(inputs.end(), o.params.begin(), o.params.end());
+  inputs.push_back(o.character);
+  inputs.push_back(o.map);
+  for (const auto& in : inputs) {
+    RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.out));
+    if (!o.report.empty()) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, o.report));
+  }
+  std::optional<PcaBasis> basis;
+  if (!o.params.empty()) {
+    if (o.basis.empty() || o.speaker.empty())
+      return InvalidInput(
+          "option 'params' needs option 'basis' B and option 'speaker' NAME (whose mean "
+          "reconstructs them)");
+    auto b = load_basis(o.basis);
+    if (!b.ok()) return b.status();
+    basis = std::move(*b);
+    if (!basis->mean_of(o.speaker))
+      return InvalidInput(o.basis + ": option 'speaker' '" + o.speaker +
+                          "': not a speaker of the basis");
+  }
+  auto rig = bind_rig(o, basis ? &basis->stabilization : nullptr);
+  if (!rig.ok()) return rig.status();
+  if (log)
+    for (const auto& w : rig->map->warnings) log->push_back("warning: " + w);
+
+  std::vector<AnimationClip> clips;
+  std::vector<ClipReport> reports;
+  std::vector<std::string> previews;          // per clip, the sheet's path (empty without previews)
+  std::vector<Eigen::MatrixXd> warped_clips;  // with previews: what each clip's solve fitted
+  std::vector<double> starts;                 // per clip, its first frame's time (s): CSV timecodes
+  auto run = [&](MarkerTake take, const std::string& name) -> Status {
+    const double first_seconds = take.rate_hz > 0 ? take.first_frame / take.rate_hz : 0.0;
+    AnimationClip clip;
+    ClipReport report;
+    Eigen::MatrixXd warped;
+    RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report,
+                                          o.preview_dir.empty() ? nullptr : &warped));
+    std::string sheet;
+    if (!o.preview_dir.empty()) {
+      // Two takes with one stem make two clips of one name: number the later sheets.
+      std::string stem_name = name;
+      for (int k = 2;
+           std::find(previews.begin(), previews.end(),
+                     (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string()) !=
+           previews.end();
+           ++k)
+        stem_name = name + "_" + std::to_string(k);
+      sheet = (std::filesystem::path(o.preview_dir) / (stem_name + ".png")).string();
+      for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, sheet));
+      warped_clips.push_back(std::move(warped));
+    }
+    if (log && report.head_motion_mm > 2.0) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.1f", report.head_motion_mm);
+      log->push_back("warning: " + name + ": the head moves by up to " + buf +
+                     " mm in this take and the map stabilises nothing: name stable markers "
+                     "(forehead, nose bridge) in its \"stabilize\", or the solve explains head "
+                     "motion as expressions");
+    }
+    clips.push_back(std::move(clip));
+    starts.push_back(first_seconds);
+    reports.push_back(report);
+    previews.push_back(sheet);
+    return Status::Ok();
+  };
+  for (const auto& path : o.takes) {
+    std::vector<std::string> warnings;
+    auto take = read_take(path, o.read, &warnings);
+    if (!take.ok()) return take.status();
+    if (log)
+      for (const auto& w : warnings) log->push_back("warning: " + w);
+    if (Status s = run(std::move(*take), stem(path)); !s.ok())
+      return InvalidInput(path + ": " + s.message());
+  }
+  for (const auto& path : o.params) {
+    ParamTakeOptions po;
+    po.static_only = o.static_only;
+    po.rate_hz = o.read.rate_hz;
+    auto take = params_take(*basis, o.basis, path, *basis->mean_of(o.speaker), po, log);
+    if (!take.ok()) return take.status();
+    if (Status s = run(std::move(*take), stem(path)); !s.ok())
+      return InvalidInput(path + ": " + s.message());
+  }
+  // The preview folder once every clip is solved, before anything is written: a failed run
+  // leaves neither the folder nor the animation; the sheets follow the animation.
+  if (!o.preview_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.preview_dir, ec);
+    if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
+  }
+  std::vector<std::string> written;
+  RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, clips, starts, rig->map->target_names,
+                                           o.out, inputs, &written));
+  for (size_t i = 0; i < warped_clips.size(); ++i) {
+    auto p = write_retarget_preview(*rig, clips[i], warped_clips[i], previews[i]);
+    if (!p.ok()) return p.status();
+    warped_clips[i] = Eigen::MatrixXd();
+    if (log) {
+      std::string frames;
+      for (const PreviewFrame& f : p->frames)
+        frames += (frames.empty() ? "" : ", ") + std::to_string(f.frame) +
+                  (f.label.empty() ? "" : " (" + f.label + ")");
+      log->push_back(previews[i] + ": " + std::to_string(p->width) + " x " +
+                     std::to_string(p->height) + " contact sheet, frames " + frames);
+    }
+  }
+  RIGCAST_RETURN_IF_ERROR(report_clips(o, rig->solver_type(), reports, previews, inputs, log));
+  for (const auto& w : written)
+    if (log)
+      log->push_back(w + ": " + std::to_string(is_csv(w) ? 1 : clips.size()) + " animation(s)");
   return Status::Ok();
 }
 

@@ -17,6 +17,9 @@ struct RetargetOptions {
   std::string map;
   std::vector<std::string> takes;   // marker takes, one clip each (named after the file stem)
   std::vector<std::string> params;  // or PCA parameter files (with basis + speaker)
+  // or ARKit curves (Live Link Face CSV), put on the character by ARKit name: no solve, and
+  // the map (optional) only for its target_names
+  std::vector<std::string> weights;
   std::string basis, speaker;
   bool static_only = false;
   std::string solver;          // overrides the map's solver type when set

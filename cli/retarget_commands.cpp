@@ -53,9 +53,12 @@ void add_retarget_commands(CLI::App& app, Action* action) {
                   "Character: .glb/.gltf, .fbx/.dae/.obj, or a folder of OBJ shapes")
       ->required();
   cmd->add_option("--neutral", rt->neutral, "OBJ folder: the neutral shape's file name");
-  cmd->add_option("--map", rt->map, "Correspondence map (rigcast map init writes one)")->required();
+  cmd->add_option("--map", rt->map,
+                  "Correspondence map (rigcast map init writes one); optional with --weights");
   cmd->add_option("--markers", rt->takes, "Marker takes; each becomes one animation");
   cmd->add_option("--params", rt->params, "PCA parameter files (with --basis and --speaker)");
+  cmd->add_option("--weights", rt->weights,
+                  "ARKit curves (Live Link Face CSV) to play on the character by ARKit name");
   cmd->add_option("--basis", rt->basis, "basis.json the parameters belong to");
   cmd->add_option("--speaker", rt->speaker, "Basis speaker whose mean reconstructs the parameters");
   cmd->add_flag("--static-only", rt->static_only, "Use the static part of static + delta files");
@@ -66,7 +69,9 @@ void add_retarget_commands(CLI::App& app, Action* action) {
                 "Use a map made for another character (its made_for) on this one");
   cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--out", rt->out, "Animated character to write (.glb or .gltf)")->required();
+  cmd->add_option("--out", rt->out,
+                  "Animated character to write (.glb or .gltf), or Live Link Face CSV (.csv)")
+      ->required();
   cmd->add_option("--report", rt->report,
                   "JSON report: per clip frames, fit error, jitter, time (+ R.html beside it)");
   cmd->add_option("--preview", rt->preview_dir,

@@ -317,6 +317,16 @@ std::vector<Case> cases() {
        "retarget --character plain --map plain.map.json --markers take.c3d --out o.glb",
        "expected morph targets for the blendshape solver, found none (a skinned face with a jaw "
        "bone: --solver bone"},
+      // Issue 24: Live Link Face CSV in.
+      {"weights_not_live_link", file("cap.csv", "Timecode,BlendShapes,EyeBlinkLeft\n"),
+       "retarget --character char.glb --weights cap.csv --out o.glb",
+       "cap.csv: line 1: column 2: expected 'BlendShapeCount' (the Live Link Face layout), found "
+       "'BlendShapes'"},
+      {"weights_and_markers", none,
+       "retarget --character char.glb --weights take.c3d --markers take.c3d --out o.glb",
+       "--weights drives the rig directly: give it without --markers or --params"},
+      {"markers_without_map", none, "retarget --character char.glb --markers take.c3d --out o.glb",
+       "--map: expected a correspondence map"},
       // Case 3: --units against what the file declares is refused (unless --override-units).
       {"units_against_the_file", none, "info take.trc --units m",
        "take.trc: line 3: Units: the file declares 'mm'; --units 'm' would scale it by 1000"},

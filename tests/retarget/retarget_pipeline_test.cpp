@@ -14,6 +14,7 @@
 #include "rigcast/retarget/pipeline.h"
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
+#include "rigcast/rig/arkit_names.h"
 #include "rigcast/rig/character_io.h"
 #include "rigcast/take/take_io.h"
 
@@ -366,6 +367,51 @@ TEST_F(Retarget, AMapMadeForAnotherCharacterIsRefusedUnlessAllowed) {
   m->any_character = true;
   auto allowed = retarget_rig(std::make_shared<const Character>(other), *m, "");
   EXPECT_TRUE(allowed.ok()) << allowed.status().message();
+}
+
+TEST(LiveLinkCsv, ARetargetWrittenAsCsvPlaysBackToTheSameWeights) {
+  // The bundled character: retarget to glb and to Live Link CSV, then drive it from the CSV.
+  test::TempDir dir;
+  const std::string samples = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  RetargetOptions o;
+  o.character = samples + "characters/rocketbox_male_08.glb";
+  o.map = samples + "characters/rocketbox_male_08.map.json";
+  o.takes = {samples + "animface_cheeks.c3d"};
+  o.out = dir.file("a.glb");
+  ASSERT_TRUE(retarget(o, nullptr).ok());
+  o.out = dir.file("c.csv");
+  Status s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  RetargetOptions w;
+  w.character = o.character;
+  w.weights = {dir.file("c.csv")};
+  w.out = dir.file("b.glb");
+  std::vector<std::string> log;
+  s = retarget(w, &log);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(log[0], "c: 1499 frames at 60 Hz");
+  const Eigen::MatrixXd a = test::read_weights(dir.file("a.glb"), "animface_cheeks");
+  const Eigen::MatrixXd b = test::read_weights(dir.file("b.glb"), "c");
+  ASSERT_EQ(a.rows(), b.rows());
+  ASSERT_EQ(a.cols(), b.cols());
+  auto c = load_character(o.character);
+  ASSERT_TRUE(c.ok());
+  int arkit = 0;
+  for (Eigen::Index k = 0; k < a.rows(); ++k) {
+    if (arkit_match(c->meshes[0].targets[k].name).index < 0) {
+      EXPECT_TRUE(b.row(k).isZero()) << c->meshes[0].targets[k].name;  // visemes: not in ARKit
+      continue;
+    }
+    ++arkit;
+    EXPECT_LT((a.row(k) - b.row(k)).cwiseAbs().maxCoeff(), 1e-6) << c->meshes[0].targets[k].name;
+  }
+  EXPECT_EQ(arkit, 52);
+  // The timecodes start at the take's first frame (1 at 60 Hz).
+  std::ifstream csv(dir.file("c.csv"));
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  EXPECT_EQ(first.substr(0, 19), "00:00:00:01.000,61,");
 }
 
 // ---- Conformance on the Rocketbox rig ----
