@@ -7,6 +7,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "rigcast/app/face_camera.h"
 #include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/media/svg_chart.h"
@@ -116,11 +117,38 @@ bool is_csv(const std::string& path) {
 // The animations as glTF (.glb/.gltf: the character with its clips), or as Live Link Face CSV
 // (.csv: one file per clip; several clips get <stem>_<clip>.csv). `starts` (seconds) are the
 // clips' first frames' times, for the timecodes.
+// The head's yaw, pitch and roll (radians; R = Ry(yaw) Rx(pitch) Rz(roll) about the face's up,
+// left and forward axes, right-handed) for each rotation (mesh space); `axes` columns are the
+// face's left, up and forward in mesh space.
+Eigen::MatrixXd head_angles(const std::vector<Eigen::Quaterniond>& head,
+                            const Eigen::Matrix3d& axes) {
+  Eigen::MatrixXd out(3, head.size());
+  for (size_t f = 0; f < head.size(); ++f) {
+    const Eigen::Matrix3d r = axes.transpose() * head[f].toRotationMatrix() * axes;
+    out(0, f) = std::atan2(r(0, 2), r(2, 2));
+    out(1, f) = std::asin(std::clamp(-r(1, 2), -1.0, 1.0));
+    out(2, f) = std::atan2(r(1, 0), r(1, 1));
+  }
+  return out;
+}
+
+// The face's left, up and forward axes in the bound mesh's space (columns), orthonormal.
+Eigen::Matrix3d face_axes(const RetargetRig& rig) {
+  const CharacterMesh& mesh = rig.character->meshes[rig.binding.mesh];
+  const Eigen::Vector3d front = face_front(mesh, point_stencil(mesh, *rig.map).vertices);
+  Eigen::Vector3d up = face_up(*rig.map, rig.binding.points, front);
+  up = (up - up.dot(front) * front).normalized();
+  Eigen::Matrix3d axes;
+  axes << up.cross(front), up, front;
+  return axes;
+}
+
 Status write_animations(const Character& character, const std::vector<AnimationClip>& clips,
                         const std::vector<double>& starts,
                         const std::map<std::string, std::string>& target_names,
                         const std::string& out, const std::vector<std::string>& inputs,
-                        std::vector<std::string>* written) {
+                        std::vector<std::string>* written,
+                        const std::vector<Eigen::MatrixXd>* head = nullptr) {
   if (!is_csv(out)) {
     RIGCAST_RETURN_IF_ERROR(write_animated_gltf(character, clips, out));
     written->push_back(out);
@@ -132,6 +160,8 @@ Status write_animations(const Character& character, const std::vector<AnimationC
     auto curves = arkit_curves(character, clips[i], target_names);
     if (!curves.ok()) return InvalidInput(out + ": " + curves.status().message());
     curves->start_seconds = i < starts.size() ? std::max(0.0, starts[i]) : 0.0;
+    if (head && i < head->size() && (*head)[i].cols() == curves->head.cols())
+      curves->head = (*head)[i];
     std::string path = out;
     if (clips.size() > 1) {
       const std::string s = base.stem().string() + "_" + clips[i].name;
@@ -352,9 +382,12 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     std::filesystem::create_directories(o.preview_dir, ec);
     if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
   }
+  std::vector<Eigen::MatrixXd> head;  // per clip, 3 x T yaw, pitch, roll (stabilised takes)
+  const Eigen::Matrix3d axes = face_axes(*rig);
+  for (const ClipReport& r : reports) head.push_back(head_angles(r.head_rotation, axes));
   std::vector<std::string> written;
   RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, clips, starts, rig->map->target_names,
-                                           o.out, inputs, &written));
+                                           o.out, inputs, &written, &head));
   for (size_t i = 0; i < warped_clips.size(); ++i) {
     auto p = write_retarget_preview(*rig, clips[i], warped_clips[i], previews[i]);
     if (!p.ok()) return p.status();

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 
+#include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/solvers/rig_bindings.h"
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/arkit_names.h"
@@ -246,11 +247,22 @@ namespace {
 
 // The take stabilised (when the rig says so), in the map's marker order and warped into the
 // mesh: 3N x T, mesh space, NaN = missing.
+// With `head`, the head's rotation per frame that the stabilisation took out, in mesh space
+// (empty without stabilisation).
 Expected<Eigen::MatrixXd> warped_markers(const RetargetRig& rig, MarkerTake& take,
-                                         const std::string& name) {
+                                         const std::string& name,
+                                         std::vector<Eigen::Quaterniond>* head = nullptr) {
   if (!rig.stable.empty()) {
     auto r = stabilize(take, rig.stable, rig.stable_reference);
     if (!r.ok()) return InvalidInput(name + ": " + r.status().message());
+    if (head) {
+      // Capture space to mesh space: the rotation of the similarity that best maps the neutral
+      // markers onto their points (the warp's overall turn).
+      auto sim = similarity_fit(rig.source_neutral, rig.binding.points);
+      const Eigen::Quaterniond q(sim.ok() ? sim->rotation : Eigen::Matrix3d::Identity());
+      head->resize(r->head.size());
+      for (size_t f = 0; f < r->head.size(); ++f) (*head)[f] = (q * r->head[f] * q.inverse());
+    }
   }
   std::vector<std::string> names;
   for (const auto& mc : rig.map->markers) names.push_back(mc.name);
@@ -441,7 +453,8 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
                      ReferenceShare* share) {
   MarkerTake original;  // semantic transfer: the reference stabilises and orders its own
   if (rig.reference) original = take;
-  auto warped_take = warped_markers(rig, take, name);
+  std::vector<Eigen::Quaterniond> head;
+  auto warped_take = warped_markers(rig, take, name, &head);
   if (!warped_take.ok()) return warped_take.status();
   Eigen::MatrixXd targets = std::move(*warped_take);
   if (!(take.rate_hz > 0))
@@ -464,6 +477,7 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   else
     RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
   report.frames = static_cast<int>(t);
+  report.head_rotation = std::move(head);
   if (positions.cols() > 0) report.head_motion_mm = head_motion_mm(rig.source_neutral, positions);
   if (warped) *warped = std::move(targets);
   return Status::Ok();

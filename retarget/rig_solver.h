@@ -13,6 +13,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <limits>
 #include <memory>
 #include <string>
@@ -58,6 +59,10 @@ struct ClipReport {
   // On a rig with the ARKit base: the share of all weight on targets that are not ARKit
   // shapes (visemes, FACS, ...); NaN on other rigs.
   double compound_share = std::numeric_limits<double>::quiet_NaN();
+  // With stabilisation: per frame, the actor's head rotation away from the neutral pose, in
+  // the bound mesh's space (what stabilising took out; the Live Link CSV's head columns).
+  // Empty without stabilisation.
+  std::vector<Eigen::Quaterniond> head_rotation;
 };
 
 class RigSolver {

@@ -45,7 +45,8 @@ Expected<ArkitCurves> read_live_link_csv(const std::string& path, double rate_hz
 // The ARKit curves of `clip` on `character`: from the weight channel of the mesh with the most
 // ARKit-named targets (a split shape, browInnerUp_L/_R, gives the mean of its sides; shapes
 // the rig lacks are 0). `target_names` (a map's: map name -> mesh target name) names targets
-// whose own names are not ARKit spellings. Head and eyes are 0. Error: no mesh with ARKit
+// whose own names are not ARKit spellings. Head and eyes are 0 (the caller fills the head from
+// the stabilisation). Error: no mesh with ARKit
 // targets, or no weight channel for it.
 Expected<ArkitCurves> arkit_curves(const Character& character, const AnimationClip& clip,
                                    const std::map<std::string, std::string>& target_names = {});

@@ -113,6 +113,7 @@ Expected<StabilizeReport> stabilize(MarkerTake& take,
   std::vector<uint8_t> excluded(n, 0);
   std::vector<double> sq_sum(n, 0.0), sq_max(n, 0.0);
   std::vector<int> samples(n, 0);
+  std::vector<Eigen::Quaterniond> head(n, Eigen::Quaterniond::Identity());
   tbb::parallel_for(tbb::blocked_range<int>(0, n, 256), [&](const tbb::blocked_range<int>& r) {
     Eigen::Matrix3Xd src, dst;
     for (int f = r.begin(); f != r.end(); ++f) {
@@ -138,6 +139,7 @@ Expected<StabilizeReport> stabilize(MarkerTake& take,
         for (int m = 0; m < m_count; ++m) set_missing(take, m, f);
         continue;
       }
+      head[f] = Eigen::Quaterniond(fit.rotation.transpose()).normalized();
       for (int m = 0; m < m_count; ++m) {
         if (!take.valid(m, f)) continue;
         auto p = take.positions.block<3, 1>(3 * m, f);
@@ -166,6 +168,7 @@ Expected<StabilizeReport> stabilize(MarkerTake& take,
   }
   report.residual_rms_mm = count ? std::sqrt(total / static_cast<double>(count)) : 0.0;
   report.residual_max_mm = std::sqrt(worst);
+  report.head = std::move(head);
   return report;
 }
 

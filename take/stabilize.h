@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct StabilizeReport {
   // the fit, over all stabilised frames: RMS and maximum, mm.
   double residual_rms_mm = 0.0;
   double residual_max_mm = 0.0;
+  // Per frame, the head's rotation away from the reference pose (R_f^-1, capture space):
+  // what the stabilisation took out. Identity on excluded frames.
+  std::vector<Eigen::Quaterniond> head;
 };
 
 // The mean shape of the stable markers over the frames of `take` where all of them are valid

@@ -414,6 +414,61 @@ TEST(LiveLinkCsv, ARetargetWrittenAsCsvPlaysBackToTheSameWeights) {
   EXPECT_EQ(first.substr(0, 19), "00:00:00:01.000,61,");
 }
 
+// The rotation R = Ry(yaw) Rx(pitch) Rz(roll) of a Live Link CSV row's head columns.
+Eigen::Matrix3d head_of(const std::string& row) {
+  std::stringstream ss(row);
+  std::string cell;
+  std::vector<double> v;
+  while (std::getline(ss, cell, ',')) v.push_back(std::atof(cell.c_str()));
+  using A = Eigen::AngleAxisd;
+  return (A(v[54], Eigen::Vector3d::UnitY()) * A(v[55], Eigen::Vector3d::UnitX()) *
+          A(v[56], Eigen::Vector3d::UnitZ()))
+      .toRotationMatrix();
+}
+
+TEST(LiveLinkCsv, HeadColumnsCarryTheHeadMotionStabilisingTookOut) {
+  // The bundled take, and a copy whose frames from 100 on are turned a further 12 degrees
+  // about an oblique axis: the CSV's head rotations differ by exactly that turn there.
+  test::TempDir dir;
+  const std::string samples = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  auto take = read_take(samples + "animface_cheeks.c3d");
+  ASSERT_TRUE(take.ok());
+  MarkerTake cut = *take;
+  cut.positions = take->positions.leftCols(300);
+  cut.valid = take->valid.leftCols(300);
+  ASSERT_TRUE(write_take(cut, dir.file("a.c3d")).ok());
+  const double angle = 12 * M_PI / 180;
+  const Eigen::Matrix3d g =
+      Eigen::AngleAxisd(angle, Eigen::Vector3d(0.3, 0.9, -0.2).normalized()).toRotationMatrix();
+  for (int f = 100; f < 300; ++f)
+    for (int m = 0; m < cut.marker_count(); ++m)
+      cut.positions.block<3, 1>(3 * m, f) = g * cut.positions.block<3, 1>(3 * m, f);
+  ASSERT_TRUE(write_take(cut, dir.file("b.c3d")).ok());
+  RetargetOptions o;
+  o.character = samples + "characters/rocketbox_male_08.glb";
+  o.map = samples + "characters/rocketbox_male_08.map.json";
+  o.takes = {dir.file("a.c3d"), dir.file("b.c3d")};
+  o.out = dir.file("h.csv");
+  Status s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::ifstream fa(dir.file("h_a.csv")), fb(dir.file("h_b.csv"));
+  std::string ra, rb;
+  std::getline(fa, ra), std::getline(fb, rb);
+  double worst_before = 0, worst_after = 0, moved = 0;
+  for (int f = 0; std::getline(fa, ra) && std::getline(fb, rb); ++f) {
+    const Eigen::Matrix3d ha = head_of(ra), hb = head_of(rb);
+    const double turn = Eigen::AngleAxisd(hb * ha.transpose()).angle();
+    if (f < 100)
+      worst_before = std::max(worst_before, turn);
+    else
+      worst_after = std::max(worst_after, std::abs(turn - angle));
+    moved = std::max(moved, Eigen::AngleAxisd(ha).angle());
+  }
+  EXPECT_LT(worst_before, 1e-4);
+  EXPECT_LT(worst_after, 1e-4);  // 6 decimals in the file
+  EXPECT_GT(moved, 0.01);        // the actor's own head moves too (about 3 degrees)
+}
+
 // ---- Conformance on the Rocketbox rig ----
 
 TEST(RetargetConformance, RocketboxRigMotionSolvesBack) {
