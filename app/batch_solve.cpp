@@ -190,7 +190,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
       ParamTakeOptions po;
       po.static_only = l.static_only;
       po.rate_hz = l.rate_hz;
-      take = params_take(*b, l.basis, l.params, *mean, po, nullptr);
+      take = params_take(*b, l.basis, l.params, *mean, po);
       if (!take.ok()) return take.status();
       RIGCAST_RETURN_IF_ERROR(check_finite(*take, l.params));
     }

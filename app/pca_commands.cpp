@@ -183,8 +183,8 @@ Status pca_reconstruct(const PcaReconstructOptions& o, std::vector<std::string>*
     mean = own_mean(*take, o.mean_from);
   }
   if (!mean.ok()) return mean.status();
-  auto take = params_take(*basis, o.basis, o.params, *mean,
-                          {o.k, o.columns, o.static_only, o.rate_hz}, log);
+  auto take =
+      params_take(*basis, o.basis, o.params, *mean, {o.k, o.columns, o.static_only, o.rate_hz});
   if (!take.ok()) return take.status();
   if (!(take->rate_hz > 0) && format_for_extension(o.out) == TakeFormat::kC3d)
     return InvalidInput(o.params + ": frame rate unknown (no sidecar rate): pass option 'rate'");

@@ -370,7 +370,7 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     ParamTakeOptions po;
     po.static_only = o.static_only;
     po.rate_hz = o.read.rate_hz;
-    auto take = params_take(*basis, o.basis, path, *basis->mean_of(o.speaker), po, log);
+    auto take = params_take(*basis, o.basis, path, *basis->mean_of(o.speaker), po);
     if (!take.ok()) return take.status();
     if (Status s = run(std::move(*take), stem(path)); !s.ok())
       return InvalidInput(path + ": " + s.message());

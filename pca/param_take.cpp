@@ -6,7 +6,7 @@ namespace rigcast {
 
 Expected<MarkerTake> params_take(const PcaBasis& basis, const std::string& basis_file,
                                  const std::string& params_path, const Eigen::VectorXd& mean,
-                                 const ParamTakeOptions& o, std::vector<std::string>* log) {
+                                 const ParamTakeOptions& o) {
   const int d = basis.dimension();
   ParamFileInfo info;
   auto sidecar = read_param_sidecar(params_path);

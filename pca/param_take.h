@@ -22,9 +22,9 @@ struct ParamTakeOptions {
 // A parameter file back in marker space: x = U_k c + mean for every frame, in the basis's head
 // space, every sample valid. The sidecar (P.f32.json) gives k, columns and rate unless `options`
 // does; it must agree with what `options` gives. A sidecar naming another basis than
-// `basis_file` adds a warning to *log.
+// `basis_file` (its hash) is an error: the coefficients mean nothing on this one.
 Expected<MarkerTake> params_take(const PcaBasis& basis, const std::string& basis_file,
                                  const std::string& params, const Eigen::VectorXd& mean,
-                                 const ParamTakeOptions& options, std::vector<std::string>* log);
+                                 const ParamTakeOptions& options);
 
 }  // namespace rigcast
