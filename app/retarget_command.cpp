@@ -10,6 +10,7 @@
 #include "rigcast/app/face_camera.h"
 #include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
+#include "rigcast/core/closest_name.h"
 #include "rigcast/media/svg_chart.h"
 #include "rigcast/pca/basis.h"
 #include "rigcast/pca/basis_json.h"
@@ -130,6 +131,40 @@ Eigen::MatrixXd head_angles(const std::vector<Eigen::Quaterniond>& head,
     out(2, f) = std::atan2(r(1, 0), r(1, 1));
   }
   return out;
+}
+
+// The rotation part of an affine transform (scale and shear taken out).
+Eigen::Quaterniond rotation_of(const Eigen::Affine3d& t) {
+  Eigen::Matrix3d r, scale;
+  t.computeRotationScaling(&r, &scale);
+  return Eigen::Quaterniond(r).normalized();
+}
+
+// The head joint's local rotation per frame, turned by the actor's head rotation (`head`,
+// mesh space of `mesh_node`): world rotation H J_rest, as the joint's parent sees it.
+Expected<RotationChannel> head_channel(const Character& c, const std::string& joint, int mesh_node,
+                                       const std::vector<Eigen::Quaterniond>& head) {
+  const int n = c.find_node(joint);
+  if (n < 0) {
+    std::vector<std::string> names;
+    for (const CharacterNode& node : c.nodes) names.push_back(node.name);
+    const std::string near = closest_name(joint, names);
+    return InvalidInput(c.file + ": option 'head_joint' '" + joint +
+                        "': expected a node of the character, found none of that name" +
+                        (near.empty() ? "" : " (did you mean '" + near + "'?)"));
+  }
+  const Eigen::Quaterniond m = rotation_of(node_world_transform(c, mesh_node));
+  const Eigen::Quaterniond j = rotation_of(node_world_transform(c, n));
+  const Eigen::Quaterniond rest = c.nodes[n].rotation;
+  RotationChannel ch;
+  ch.node = n;
+  ch.values.resize(4, static_cast<Eigen::Index>(head.size()));
+  for (size_t f = 0; f < head.size(); ++f) {
+    const Eigen::Quaterniond world = m * head[f] * m.inverse();
+    const Eigen::Quaterniond local = (rest * (j.inverse() * world * j)).normalized();
+    ch.values.col(static_cast<Eigen::Index>(f)) << local.x(), local.y(), local.z(), local.w();
+  }
+  return ch;
 }
 
 // The face's left, up and forward axes in the bound mesh's space (columns), orthonormal.
@@ -382,12 +417,32 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     std::filesystem::create_directories(o.preview_dir, ec);
     if (ec) return IoError(o.preview_dir + ": cannot create the preview folder: " + ec.message());
   }
+  // The head joint turns in the written animation only: the preview draws the face in the
+  // stabilised space its markers are in.
+  std::vector<AnimationClip> with_head;
+  if (!o.head_joint.empty()) {
+    with_head = clips;
+    const int mesh_node = rig->character->meshes[rig->binding.mesh].nodes.empty()
+                              ? -1
+                              : rig->character->meshes[rig->binding.mesh].nodes[0];
+    for (size_t i = 0; i < clips.size(); ++i) {
+      if (reports[i].head_rotation.empty() || mesh_node < 0)
+        return InvalidInput(o.map +
+                            ": option 'head_joint' needs the head motion the map's "
+                            "stabilize takes out; the map stabilises nothing");
+      auto ch = head_channel(*rig->character, o.head_joint, mesh_node, reports[i].head_rotation);
+      if (!ch.ok()) return ch.status();
+      with_head[i].rotations.push_back(std::move(*ch));
+    }
+  }
   std::vector<Eigen::MatrixXd> head;  // per clip, 3 x T yaw, pitch, roll (stabilised takes)
   const Eigen::Matrix3d axes = face_axes(*rig);
   for (const ClipReport& r : reports) head.push_back(head_angles(r.head_rotation, axes));
   std::vector<std::string> written;
-  RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, clips, starts, rig->map->target_names,
-                                           o.out, inputs, &written, &head));
+  RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, with_head.empty() ? clips : with_head,
+                                           starts, rig->map->target_names, o.out, inputs, &written,
+                                           &head));
+  with_head.clear();
   for (size_t i = 0; i < warped_clips.size(); ++i) {
     auto p = write_retarget_preview(*rig, clips[i], warped_clips[i], previews[i]);
     if (!p.ok()) return p.status();

@@ -24,9 +24,12 @@ struct RetargetOptions {
   bool static_only = false;
   std::string solver;          // overrides the map's solver type when set
   bool any_character = false;  // use the map on a character other than the one it was made for
-  std::string out;             // .glb or .gltf
-  std::string report;          // optional JSON report (+ an HTML page beside it, R.html)
-  std::string preview_dir;     // optional: a contact sheet per clip, <preview_dir>/<clip>.png
+  // A head or neck joint the actor's head rotation (what the map's stabilisation takes out)
+  // drives, so the character is not frozen from the neck up; empty: none.
+  std::string head_joint;
+  std::string out;          // .glb or .gltf
+  std::string report;       // optional JSON report (+ an HTML page beside it, R.html)
+  std::string preview_dir;  // optional: a contact sheet per clip, <preview_dir>/<clip>.png
   TakeReadOptions read;
 };
 

@@ -65,6 +65,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->add_option("--solver", rt->solver,
                   "Rig solver: " + solver_types() + " (default: the map's, else blendshape)");
   cmd->footer(solver_footer());
+  cmd->add_option("--head-joint", rt->head_joint,
+                  "Joint the actor's head rotation drives (needs a map that stabilises)");
   cmd->add_flag("--any-character", rt->any_character,
                 "Use a map made for another character (its made_for) on this one");
   cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")

@@ -272,29 +272,6 @@ INSTANTIATE_TEST_SUITE_P(
                                     "ict.gltf"}),
     [](const auto& info) { return std::string(info.param.name); });
 
-// The rotation samples (x, y, z, w per column) of node `node` in animation `name`.
-Eigen::Matrix4Xd read_rotations(const std::string& path, const std::string& name, int node) {
-  tinygltf::TinyGLTF loader;
-  tinygltf::Model m;
-  std::string err, warn;
-  EXPECT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
-  for (const auto& anim : m.animations) {
-    if (anim.name != name) continue;
-    for (const auto& ch : anim.channels) {
-      if (ch.target_path != "rotation" || ch.target_node != node) continue;
-      const tinygltf::Accessor& a = m.accessors[anim.samplers[ch.sampler].output];
-      const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
-      const auto* f = reinterpret_cast<const float*>(m.buffers[v.buffer].data.data() +
-                                                     v.byteOffset + a.byteOffset);
-      Eigen::Matrix4Xd out(4, a.count);
-      for (size_t i = 0; i < 4 * a.count; ++i) out(i % 4, i / 4) = f[i];
-      return out;
-    }
-  }
-  ADD_FAILURE() << "no rotation channel for node " << node << " in " << name;
-  return {};
-}
-
 Eigen::Quaterniond rotation_of(const Eigen::Matrix4d& m) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m.topLeftCorner<3, 3>(),
                                               Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -381,7 +358,7 @@ TEST_P(BoneClientsReal, JawOfRocketboxCharacters) {
   const Character& c = *loaded;
   const int jaw = c.find_node("Bip01 MJaw");
   ASSERT_GE(jaw, 0);
-  const Eigen::Matrix4Xd q = read_rotations(out, "CheeksMoCap", jaw);
+  const Eigen::Matrix4Xd q = test::read_rotations(out, "CheeksMoCap", jaw);
   ASSERT_GT(q.cols(), 100);
   const Eigen::Matrix4d parent = node_world_transform(c, c.nodes[jaw].parent).matrix();
   const Eigen::Quaterniond rest = rotation_of(node_world_transform(c, jaw).matrix());

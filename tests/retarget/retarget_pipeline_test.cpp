@@ -467,6 +467,29 @@ TEST(LiveLinkCsv, HeadColumnsCarryTheHeadMotionStabilisingTookOut) {
   EXPECT_LT(worst_before, 1e-4);
   EXPECT_LT(worst_after, 1e-4);  // 6 decimals in the file
   EXPECT_GT(moved, 0.01);        // the actor's own head moves too (about 3 degrees)
+
+  // The same head motion on the character's head joint: its local rotation differs between
+  // the two clips by the same 12 degrees from frame 100 on.
+  o.out = dir.file("h.glb");
+  o.head_joint = "Bip01 Head";
+  s = retarget(o, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  auto c = load_character(o.character);
+  ASSERT_TRUE(c.ok());
+  const int joint = c->find_node("Bip01 Head");
+  const Eigen::Matrix4Xd qa = test::read_rotations(dir.file("h.glb"), "a", joint);
+  const Eigen::Matrix4Xd qb = test::read_rotations(dir.file("h.glb"), "b", joint);
+  ASSERT_EQ(qa.cols(), 300);
+  auto quat = [](const Eigen::Vector4d& v) { return Eigen::Quaterniond(v[3], v[0], v[1], v[2]); };
+  for (int f : {0, 50, 99, 100, 200, 299}) {
+    const double turn = quat(qb.col(f)).angularDistance(quat(qa.col(f)));
+    EXPECT_NEAR(turn, f < 100 ? 0.0 : angle, 1e-5) << f;
+  }
+  o.head_joint = "Bip01 Hed";
+  s = retarget(o, nullptr);
+  EXPECT_NE(s.message().find("option 'head_joint' 'Bip01 Hed': expected a node of the character"),
+            std::string::npos)
+      << s.message();
 }
 
 // ---- Conformance on the Rocketbox rig ----

@@ -86,6 +86,29 @@ inline CorrespondenceMap identity_map(const Eigen::Matrix3Xd& mesh_neutral,
   return m;
 }
 
+// The rotation samples (x, y, z, w per column) of node `node` in animation `name`.
+inline Eigen::Matrix4Xd read_rotations(const std::string& path, const std::string& name, int node) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model m;
+  std::string err, warn;
+  EXPECT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, path)) << err;
+  for (const auto& anim : m.animations) {
+    if (anim.name != name) continue;
+    for (const auto& ch : anim.channels) {
+      if (ch.target_path != "rotation" || ch.target_node != node) continue;
+      const tinygltf::Accessor& a = m.accessors[anim.samplers[ch.sampler].output];
+      const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
+      const auto* f = reinterpret_cast<const float*>(m.buffers[v.buffer].data.data() +
+                                                     v.byteOffset + a.byteOffset);
+      Eigen::Matrix4Xd out(4, a.count);
+      for (size_t i = 0; i < 4 * a.count; ++i) out(i % 4, i / 4) = f[i];
+      return out;
+    }
+  }
+  ADD_FAILURE() << "no rotation channel for node " << node << " in " << name;
+  return {};
+}
+
 // The weights animation `name` of a written glTF: K x T for the first weights channel.
 inline Eigen::MatrixXd read_weights(const std::string& path, const std::string& name,
                                     std::vector<double>* times = nullptr) {
