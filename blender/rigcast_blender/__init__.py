@@ -43,7 +43,20 @@ class RigcastPreferences(bpy.types.AddonPreferences):
 _modules = (take_import, result_import, map_editor, retarget)
 
 
+def numpy_bool_shim():
+    """Blender 3.4's own glTF importer uses numpy.bool, an alias NumPy 1.24 (Debian 12) removed:
+    File > Import > glTF then fails with "module 'numpy' has no attribute 'bool'" and leaves a
+    stray armature. With the add-on enabled the alias is back, for every importer."""
+    try:
+        import numpy
+    except ImportError:
+        return
+    if not hasattr(numpy, "bool"):
+        numpy.bool = bool
+
+
 def register():
+    numpy_bool_shim()
     bpy.utils.register_class(RigcastPreferences)
     for m in _modules:
         m.register()

@@ -151,10 +151,9 @@ def import_result(context, path):
         # The importer keys at time * scene fps: set the rate first so samples land on frames.
         if rates:
             take_import.set_scene_rate(scene, min(rates))
-        import numpy
+        from . import numpy_bool_shim
 
-        if not hasattr(numpy, "bool"):
-            numpy.bool = bool  # Blender 3.4's glTF importer still uses the alias NumPy removed
+        numpy_bool_shim()  # in case another add-on or script removed it since register()
         result = bpy.ops.import_scene.gltf(filepath=path)
         if "FINISHED" not in result:
             raise RuntimeError("glTF import of %s failed" % path)
