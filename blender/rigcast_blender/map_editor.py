@@ -5,7 +5,9 @@
 import json
 import os
 import re
+import shutil
 import struct
+import tempfile
 
 import bpy
 from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
@@ -481,6 +483,73 @@ class RIGCAST_OT_map_new(bpy.types.Operator):
         return {"FINISHED"}
 
 
+def fit_map(s, context=None):
+    """`rigcast map init` from the editor: the markers with a vertex assigned (at least 3) are the
+    landmarks, every other marker of the list is placed by the similarity fit and the landmark
+    registration and snapped onto the surface; markers the list leaves out stay out. The result
+    is loaded into the editor (a failure leaves it as it was) and its log returned."""
+    landmarks = [(m.name, m.vertex) for m in s.markers if m.vertex >= 0]
+    if len(landmarks) < 3:
+        raise MapError("assign at least 3 landmark vertices first (nose tip, mouth corners, chin, "
+                       "forehead: README, map init), found %d" % len(landmarks))
+    if not s.character:
+        raise MapError("choose the character file (Retarget panel): map init reads its mesh")
+    take = bpy.path.abspath(s.neutral_take)
+    if not take:
+        raise MapError("choose the neutral take")
+    names = set(runner.info(take)["markers"])
+    keep = {m.name for m in s.markers}
+    left_out = sorted(names - keep)
+    tmp = tempfile.mkdtemp(prefix="rigcast_fit_")
+    try:
+        out = os.path.join(tmp, "map.json")
+        args = ["map", "init", "--markers", take, "--frame", s.neutral_frame,
+                "--character", os.path.abspath(bpy.path.abspath(s.character)),
+                "--out", out]
+        if s.mesh_name:
+            args += ["--mesh", s.mesh_name]
+        for name, vertex in landmarks:
+            args += ["--landmark", "%s=%d" % (name, vertex)]
+        if left_out:
+            args += ["--drop", "|".join(re.escape(n) for n in left_out)]
+        if s.stabilize.strip():
+            args += ["--stabilize", s.stabilize.strip()]
+        log, _ = runner.run(args)
+        mesh_object = s.mesh_object
+        load_map(s, out, context)
+        if mesh_object is not None:
+            s.mesh_object = mesh_object
+        s.map_path = ""  # a fitted map is the user's to save
+        # neutral.take is relative to the temp folder: keep the absolute one.
+        doc = json.loads(s.document)
+        doc.setdefault("neutral", {})["take"] = take
+        s.document = json.dumps(doc)
+        s.neutral_take = take
+        return log
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+class RIGCAST_OT_map_fit(bpy.types.Operator):
+    """Place every marker from the assigned landmarks (>= 3), as rigcast map init does; then
+    correct single markers by hand"""
+
+    bl_idname = "rigcast.map_fit"
+    bl_label = "Fit from landmarks"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        s = settings(context)
+        try:
+            log = fit_map(s, context)
+        except (MapError, OSError, runner.RigcastError) as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        last = [line for line in log.splitlines() if line.strip()]
+        self.report({"INFO"}, last[-1] if last else "map fitted")
+        return {"FINISHED"}
+
+
 class RIGCAST_OT_neutral_from_scene(bpy.types.Operator):
     """Neutral take and frame from the active imported take (or one of its markers) at the
     current frame"""
@@ -712,6 +781,7 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
         row.operator("rigcast.map_new", icon="FILE_NEW")
         row.operator("rigcast.map_load", icon="FILEBROWSER")
         row.operator("rigcast.map_save", icon="FILE_TICK")
+        col.operator("rigcast.map_fit", icon="SNAP_ON")
         if s.map_path:
             col.label(text=os.path.basename(s.map_path), icon="FILE")
         missing = sum(1 for m in s.markers if m.vertex < 0 and m.triangle < 0)
@@ -734,7 +804,7 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
             box.prop(s, name)
 
 
-classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new,
+classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new, RIGCAST_OT_map_fit,
            RIGCAST_OT_neutral_from_scene, RIGCAST_OT_map_load,
            RIGCAST_OT_map_save, RIGCAST_OT_assign_vertex, RIGCAST_OT_assign_surface_point,
            RIGCAST_OT_clear_marker, RIGCAST_OT_select_marker_vertex, RIGCAST_UL_markers,

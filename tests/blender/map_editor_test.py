@@ -266,4 +266,47 @@ with u.TempDir() as tmp:
     except RuntimeError as e:
         print("map_editor_test: save failure reported: %s" % str(e).strip())
     u.check(not os.path.exists(target + ".tmp"), "failed save left %s.tmp" % target)
+
+    # Fit from landmarks: the five landmark vertices assigned by hand, every other marker placed
+    # as `rigcast map init` places it (the bundled map was made by that command).
+    r = bpy.ops.rigcast.map_new(neutral_take=take, frame=0, drop="Leye_.*|Reye_.*",
+                                mesh_object=obj.name)
+    u.check("FINISHED" in r, "map_new: %s" % r)
+    s.character = character
+    s.stabilize = ",".join(sample["stabilize"])
+    try:
+        bpy.ops.rigcast.map_fit()
+        raise AssertionError("fitted a map from no landmarks")
+    except RuntimeError as e:
+        u.check("assign at least 3 landmark vertices" in str(e), "fit without landmarks: %s" % e)
+    landmarks = {"ForeHead_M": 3423, "Chin": 3441, "Mouth_Lend": 3874, "Mouth_Rend": 3406,
+                 "NoseHead": 3418}
+    for n, v in landmarks.items():
+        u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker=n, vertex=v), "assign " + n)
+    u.check("FINISHED" in bpy.ops.rigcast.map_fit(), "map_fit")
+    u.check(s.mesh_object == obj, "the fit lost the mesh object")
+    fitted = {m.name: m for m in s.markers}
+    u.check(sorted(fitted) == sorted(m["name"] for m in sample["markers"]),
+            "fitted markers: %s" % sorted(fitted))
+    def point(vertex, triangle, bary):
+        # On the surface, in Blender's mesh coordinates (the file's vertex order, checked above;
+        # a point on an edge may name either triangle).
+        if vertex >= 0:
+            return obj.data.vertices[vertex].co.copy()
+        corners = polys[triangle].vertices
+        return sum((obj.data.vertices[c].co * w for c, w in zip(corners, bary)),
+                   obj.data.vertices[corners[0]].co * 0)
+
+    worst = 0.0
+    for m in sample["markers"]:
+        f = fitted[m["name"]]
+        mine = point(f.vertex, f.triangle, json.loads(f.barycentric or "[]"))
+        theirs = point(m.get("vertex", -1), m.get("triangle", -1), m.get("barycentric", []))
+        worst = max(worst, (mine - theirs).length)
+        u.check((mine - theirs).length < 1e-6, "%s: %s, map init %s" % (m["name"], mine, theirs))
+    # Then a single marker corrected by hand, as before.
+    u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker="Chin_L1", vertex=7), "correct")
+    u.check(fitted["Chin_L1"].vertex == 7, "correction not kept")
+    print("map_editor_test: fit from 5 landmarks matches map init on all %d markers (%.2g m)"
+          % (len(sample["markers"]), worst))
 print("map_editor_test: OK")
