@@ -530,6 +530,90 @@ def fit_map(s, context=None):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _point_world(obj, m):
+    """A marker's point on the mesh object, world coordinates (None when unassigned)."""
+    from mathutils import Vector
+
+    verts = obj.data.vertices
+    if m.vertex >= 0:
+        return obj.matrix_world @ verts[m.vertex].co
+    if m.triangle >= 0:
+        corners = obj.data.polygons[m.triangle].vertices
+        b = json.loads(m.barycentric)
+        local = sum((verts[c].co * w for c, w in zip(corners, b)), Vector((0, 0, 0)))
+        return obj.matrix_world @ local
+    return None
+
+
+def place_take(s, root, scene):
+    """Puts an imported take's root empty where the map says the face is: the similarity
+    (Umeyama) from the markers at the neutral frame to their points on the mesh. Returns the RMS
+    distance left, metres."""
+    import numpy
+    from mathutils import Matrix
+
+    if s.mesh_object is None:
+        raise MapError("choose the map's mesh object")
+    frame = int(root.get("rigcast_first_frame", 1)) + s.neutral_frame
+    children = {c.name.split(".")[0]: c for c in root.children}
+    src, dst = [], []
+    saved = scene.frame_current
+    scene.frame_set(frame)
+    for m in s.markers:
+        p = _point_world(s.mesh_object, m)
+        c = children.get(m.name)
+        if p is None or c is None or not c.animation_data:
+            continue
+        src.append(tuple(c.location))
+        dst.append(tuple(p))
+    scene.frame_set(saved)
+    if len(src) < 3:
+        raise MapError("%s: fewer than 3 of its markers have a point in the map" % root.name)
+    a, b = numpy.array(src).T, numpy.array(dst).T
+    ma, mb = a.mean(axis=1, keepdims=True), b.mean(axis=1, keepdims=True)
+    ca, cb = a - ma, b - mb
+    u, sv, vt = numpy.linalg.svd(cb @ ca.T)
+    d = numpy.diag([1.0, 1.0, numpy.sign(numpy.linalg.det(u @ vt))])
+    r = u @ d @ vt
+    scale = float(numpy.trace(numpy.diag(sv) @ d) / (ca * ca).sum())
+    t = mb - scale * r @ ma
+    mat = numpy.eye(4)
+    mat[:3, :3] = scale * r
+    mat[:3, 3] = t[:, 0]
+    root.matrix_world = Matrix(mat.tolist())
+    rest = scale * r @ a + t - b
+    return float(numpy.sqrt((rest * rest).sum(axis=0).mean()))
+
+
+class RIGCAST_OT_place_take(bpy.types.Operator):
+    """Move an imported take onto the character's face: the similarity from its markers at the
+    neutral frame to their points in the map"""
+
+    bl_idname = "rigcast.place_take"
+    bl_label = "Place take on face"
+    bl_options = {"REGISTER", "UNDO"}
+
+    take: StringProperty(name="Take", description="The take's root empty (empty: the active "
+                         "object's take)")
+
+    def execute(self, context):
+        s = settings(context)
+        root = bpy.data.objects.get(self.take) if self.take else context.active_object
+        while root is not None and "rigcast_take" not in root:
+            root = root.parent
+        if root is None:
+            self.report({"ERROR"}, "select an imported take (File > Import > rigcast marker take)")
+            return {"CANCELLED"}
+        try:
+            rms = place_take(s, root, context.scene)
+        except MapError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "%s placed on %s: markers %.1f mm RMS from their points"
+                    % (root.name, s.mesh_object.name, 1000 * rms))
+        return {"FINISHED"}
+
+
 class RIGCAST_OT_map_fit(bpy.types.Operator):
     """Place every marker from the assigned landmarks (>= 3), as rigcast map init does; then
     correct single markers by hand"""
@@ -781,7 +865,9 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
         row.operator("rigcast.map_new", icon="FILE_NEW")
         row.operator("rigcast.map_load", icon="FILEBROWSER")
         row.operator("rigcast.map_save", icon="FILE_TICK")
-        col.operator("rigcast.map_fit", icon="SNAP_ON")
+        row = col.row(align=True)
+        row.operator("rigcast.map_fit", icon="SNAP_ON")
+        row.operator("rigcast.place_take", icon="EMPTY_AXIS")
         if s.map_path:
             col.label(text=os.path.basename(s.map_path), icon="FILE")
         missing = sum(1 for m in s.markers if m.vertex < 0 and m.triangle < 0)
@@ -805,6 +891,7 @@ class VIEW3D_PT_rigcast_map(bpy.types.Panel):
 
 
 classes = (RigcastMarker, RigcastPath, RigcastSettings, RIGCAST_OT_map_new, RIGCAST_OT_map_fit,
+           RIGCAST_OT_place_take,
            RIGCAST_OT_neutral_from_scene, RIGCAST_OT_map_load,
            RIGCAST_OT_map_save, RIGCAST_OT_assign_vertex, RIGCAST_OT_assign_surface_point,
            RIGCAST_OT_clear_marker, RIGCAST_OT_select_marker_vertex, RIGCAST_UL_markers,

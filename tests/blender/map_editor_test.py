@@ -309,4 +309,31 @@ with u.TempDir() as tmp:
     u.check(fitted["Chin_L1"].vertex == 7, "correction not kept")
     print("map_editor_test: fit from 5 landmarks matches map init on all %d markers (%.2g m)"
           % (len(sample["markers"]), worst))
+
+    # The imported take (from the first part) placed on the face through the map.
+    import rigcast_blender.map_editor as me
+    u.check("FINISHED" in bpy.ops.rigcast.map_load(filepath=sample_map), "map_load")
+    u.check(s.mesh_object == obj, "map_load did not pick the mesh")
+
+    def distances():
+        scene = bpy.context.scene
+        scene.frame_set(int(root["rigcast_first_frame"]) + s.neutral_frame)
+        out = []
+        for m in s.markers:
+            c = next((c for c in root.children if c.name.split(".")[0] == m.name), None)
+            p = me._point_world(obj, m)
+            if c is not None and p is not None:
+                out.append((c.matrix_world.translation - p).length)
+        return out
+
+    before = max(distances())
+    u.check("FINISHED" in bpy.ops.rigcast.place_take(take=root.name), "place_take")
+    after = distances()
+    rms = (sum(d * d for d in after) / len(after)) ** 0.5
+    u.check(len(after) == len(sample["markers"]), "%d markers compared" % len(after))
+    u.check(rms < 0.012 and before > 20 * max(after),
+            "placed take: %.1f mm RMS, largest %.1f mm (before %.0f mm)"
+            % (1000 * rms, 1000 * max(after), 1000 * before))
+    print("map_editor_test: take placed on the face: markers %.1f mm RMS (largest %.1f mm) from "
+          "their points, %.0f mm before" % (1000 * rms, 1000 * max(after), 1000 * before))
 print("map_editor_test: OK")
