@@ -15,8 +15,9 @@ pkgs=(cmake make g++ git pkg-config
       libeigen3-dev libtinygltf-dev libassimp-dev libopenmesh-dev libmeshoptimizer-dev
       libgtest-dev googletest libcli11-dev nlohmann-json3-dev libtbb-dev
       python3 python3-numpy python3-scipy librsvg2-bin ffmpeg)
-# The test suite checks outputs with real clients: Blender 3.4 and the Khronos glTF validator.
-[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev clang-format blender)
+# The test suite checks outputs with real clients: Blender 3.4, the Khronos glTF validator and
+# three.js in Chromium.
+[ "$mode" = test ] && pkgs+=(clang libclang-rt-14-dev clang-format blender chromium)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -34,11 +35,12 @@ if [ "$mode" = test ]; then
     export DEBIAN_FRONTEND=noninteractive
     apt-get update -qq && apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
   fi
-  if [ ! -d build/tools/node_modules/gltf-validator ]; then
-    echo "== installing gltf-validator (npm) into build/tools"
+  if [ ! -d build/tools/node_modules/gltf-validator ] || [ ! -d build/tools/node_modules/three ] ||
+     [ ! -d build/tools/node_modules/puppeteer-core ]; then
+    echo "== installing gltf-validator, three and puppeteer-core (npm) into build/tools"
     mkdir -p build/tools
     npm install --prefix build/tools --no-audit --no-fund --loglevel=error \
-      gltf-validator@2.0.0-dev.3.10 >/dev/null
+      gltf-validator@2.0.0-dev.3.10 three@0.187.0 puppeteer-core@26.3.0 >/dev/null
   fi
 fi
 

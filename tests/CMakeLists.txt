@@ -75,6 +75,14 @@ foreach(t take_import map_editor result_import retarget_failure schema stock_imp
   set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
 
+# three.js (GLTFLoader, AnimationMixer) in headless Chromium plays rigcast's outputs; screenshots
+# in tests/artifacts/three. Skipped without Chromium or the npm packages, failed under CI.
+add_test(NAME three_js_plays_outputs
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/three/run_three.sh $<TARGET_FILE:rigcast>
+                 ${PROJECT_SOURCE_DIR} ${RIGCAST_TOOLS_DIR} ${CMAKE_CURRENT_BINARY_DIR}/artifacts/three
+                 ${RIGCAST_SHARED_DATA})
+set_tests_properties(three_js_plays_outputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # The folders' dependency arrows, installed headers that include internal ones, and flag names
 # outside cli/ (README: "How the code is organised").
 find_package(Python3 COMPONENTS Interpreter)
