@@ -117,6 +117,17 @@ std::vector<Case> cases() {
       write(d + "/q.f32.json", edited_json(d + "/p.f32.json", f));
     };
   };
+  // Inline neutral positions, marker i at x = 10 i mm, except marker 1 at x = `second`.
+  auto inline_neutral = [&](double second) {
+    return map_edit([second](auto& j) {
+      nlohmann::json pos = nlohmann::json::object();
+      for (size_t i = 0; i < j["markers"].size(); ++i)
+        pos[j["markers"][i]["name"].template get<std::string>()] = {10.0 * i, 0.0, 0.0};
+      pos[j["markers"][1]["name"].template get<std::string>()] = {second, 0.0, 0.0};
+      j["neutral"] = {{"positions", pos}};
+      j.erase("stabilize");
+    });
+  };
   const std::string rt = "retarget --character char.glb --map map.json ";
   const std::string proj = "pca project --basis bad.json --markers take.c3d --out o.f32";
   const std::string rec =
@@ -256,26 +267,11 @@ std::vector<Case> cases() {
        "bad.map.json: made_for: made for villain.glb (mesh of 1234 vertices), not for char.glb"},
       // Case 7: an absurd inline neutral position names the field; two markers at one
       // position name both.
-      {"map_neutral_position_absurd", map_edit([](auto& j) {
-         nlohmann::json pos = nlohmann::json::object();
-         for (size_t i = 0; i < j["markers"].size(); ++i)
-           pos[j["markers"][i]["name"].template get<std::string>()] = {10.0 * i, 5.0 * (i % 3),
-                                                                       0.0};
-         pos[j["markers"][1]["name"].template get<std::string>()] = {1.7e308, 0.0, 0.0};
-         j["neutral"] = {{"positions", pos}};
-         j.erase("stabilize");
-       }),
+      {"map_neutral_position_absurd", inline_neutral(1.7e308),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json: neutral.positions.ForeHead_L: expected coordinates within 1e6 mm of the "
        "origin (a face, in mm), found [1.7e+308"},
-      {"map_neutral_positions_coincide", map_edit([](auto& j) {
-         nlohmann::json pos = nlohmann::json::object();
-         for (size_t i = 0; i < j["markers"].size(); ++i)
-           pos[j["markers"][i]["name"].template get<std::string>()] = {10.0 * i, 0.0, 0.0};
-         pos[j["markers"][1]["name"].template get<std::string>()] = {0.0, 0.0, 0.0};
-         j["neutral"] = {{"positions", pos}};
-         j.erase("stabilize");
-       }),
+      {"map_neutral_positions_coincide", inline_neutral(0.0),
        "retarget --character char.glb --map bad.map.json --markers take.c3d --out o.glb",
        "bad.map.json: neutral.positions: markers 'ForeHead_M' and 'ForeHead_L' sit at the same "
        "neutral position"},

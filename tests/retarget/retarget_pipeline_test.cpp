@@ -53,6 +53,21 @@ MarkerTake rig_motion(const CharacterMesh& mesh, const CorrespondenceMap& map,
   return take;
 }
 
+// Two frames of markers M0, M1, ... at `verts` of the mesh, in mm (10 per mesh unit, the sheet
+// face's), seen through `pose`.
+MarkerTake vertex_take(const CharacterMesh& mesh, const std::vector<int>& verts,
+                       const Eigen::Affine3d& pose) {
+  std::vector<std::string> names;
+  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
+  MarkerTake take = make_empty_take(names, 2);
+  take.rate_hz = 60;
+  for (size_t i = 0; i < verts.size(); ++i)
+    for (int f = 0; f < 2; ++f)
+      take.positions.block<3, 1>(3 * i, f) = pose * (10.0 * mesh.neutral.col(verts[i]));
+  update_validity(take);
+  return take;
+}
+
 class Retarget : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -273,16 +288,10 @@ TEST_F(Retarget, MapInitSnapsMarkersOntoTheSurface) {
   ASSERT_TRUE(c.ok());
   // Markers = 8 vertices, seen in mm from a rotated, shifted frame: map init must find them.
   const std::vector<int> verts{0, 11, 132, 143, 40, 77, 66, 100};
-  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  std::vector<std::string> names;
-  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
-  MarkerTake take = make_empty_take(names, 2);
-  take.rate_hz = 60;
-  for (size_t i = 0; i < verts.size(); ++i)
-    for (int f = 0; f < 2; ++f)
-      take.positions.block<3, 1>(3 * i, f) =
-          r * (10.0 * c->meshes[0].neutral.col(verts[i])) + Eigen::Vector3d(100, 200, 300);
-  update_validity(take);
+  const Eigen::Affine3d pose =
+      Eigen::Translation3d(100, 200, 300) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY());
+  const MarkerTake take = vertex_take(c->meshes[0], verts, pose);
+  const std::vector<std::string>& names = take.names;
   ASSERT_TRUE(write_take(take, dir.file("neutral.c3d")).ok());
   MapInitOptions o;
   o.markers = dir.file("neutral.c3d");
@@ -332,15 +341,8 @@ TEST(MapOrigin, NamesBothCharactersWhenTheMeshDiffers) {
 TEST_F(Retarget, AMapMadeForAnotherCharacterIsRefusedUnlessAllowed) {
   auto c = load_character(dir.file("face"));
   ASSERT_TRUE(c.ok());
-  const std::vector<int> verts{0, 11, 132, 143, 40, 77};
-  std::vector<std::string> names;
-  for (size_t i = 0; i < verts.size(); ++i) names.push_back("M" + std::to_string(i));
-  MarkerTake take = make_empty_take(names, 2);
-  take.rate_hz = 60;
-  for (size_t i = 0; i < verts.size(); ++i)
-    for (int f = 0; f < 2; ++f)
-      take.positions.block<3, 1>(3 * i, f) = 10.0 * c->meshes[0].neutral.col(verts[i]);
-  update_validity(take);
+  const MarkerTake take =
+      vertex_take(c->meshes[0], {0, 11, 132, 143, 40, 77}, Eigen::Affine3d::Identity());
   ASSERT_TRUE(write_take(take, dir.file("neutral.c3d")).ok());
   MapInitOptions o;
   o.markers = dir.file("neutral.c3d");
