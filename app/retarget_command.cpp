@@ -258,6 +258,28 @@ Status retarget_weights(const RetargetOptions& o, std::vector<std::string>* log)
   return Status::Ok();
 }
 
+// The clips with a rotation channel for option 'head_joint': the actor's head rotation that
+// the map's stabilisation took out.
+Status head_joint_clips(const RetargetOptions& o, const RetargetRig& rig,
+                        const std::vector<AnimationClip>& clips,
+                        const std::vector<ClipReport>& reports,
+                        std::vector<AnimationClip>* with_head) {
+  *with_head = clips;
+  const int mesh_node = rig.character->meshes[rig.binding.mesh].nodes.empty()
+                            ? -1
+                            : rig.character->meshes[rig.binding.mesh].nodes[0];
+  for (size_t i = 0; i < clips.size(); ++i) {
+    if (reports[i].head_rotation.empty() || mesh_node < 0)
+      return InvalidInput(o.map +
+                          ": option 'head_joint' needs the head motion the map's "
+                          "stabilize takes out; the map stabilises nothing");
+    auto ch = head_channel(*rig.character, o.head_joint, mesh_node, reports[i].head_rotation);
+    if (!ch.ok()) return ch.status();
+    (*with_head)[i].rotations.push_back(std::move(*ch));
+  }
+  return Status::Ok();
+}
+
 // The clips' numbers: log lines and warnings, and with option 'report' the JSON and its HTML
 // page.
 Status report_clips(const RetargetOptions& o, const std::string& solver,
@@ -362,8 +384,17 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
     AnimationClip clip;
     ClipReport report;
     Eigen::MatrixXd warped;
+    ClipProgress progress;
+    if (o.progress) {
+      const std::string which = std::to_string(clips.size() + 1) + "/" +
+                                std::to_string(o.takes.size() + o.params.size()) + " " + name;
+      progress = [&o, which](const char* stage, int64_t done, int64_t total) {
+        o.progress(which + ": " + stage, done, total);
+      };
+    }
     RIGCAST_RETURN_IF_ERROR(retarget_clip(*rig, std::move(take), name, clip, report,
-                                          o.preview_dir.empty() ? nullptr : &warped));
+                                          o.preview_dir.empty() ? nullptr : &warped, nullptr,
+                                          progress));
     std::string sheet;
     if (!o.preview_dir.empty()) {
       // Two takes with one stem make two clips of one name: number the later sheets.
@@ -420,25 +451,13 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   // The head joint turns in the written animation only: the preview draws the face in the
   // stabilised space its markers are in.
   std::vector<AnimationClip> with_head;
-  if (!o.head_joint.empty()) {
-    with_head = clips;
-    const int mesh_node = rig->character->meshes[rig->binding.mesh].nodes.empty()
-                              ? -1
-                              : rig->character->meshes[rig->binding.mesh].nodes[0];
-    for (size_t i = 0; i < clips.size(); ++i) {
-      if (reports[i].head_rotation.empty() || mesh_node < 0)
-        return InvalidInput(o.map +
-                            ": option 'head_joint' needs the head motion the map's "
-                            "stabilize takes out; the map stabilises nothing");
-      auto ch = head_channel(*rig->character, o.head_joint, mesh_node, reports[i].head_rotation);
-      if (!ch.ok()) return ch.status();
-      with_head[i].rotations.push_back(std::move(*ch));
-    }
-  }
+  if (!o.head_joint.empty())
+    RIGCAST_RETURN_IF_ERROR(head_joint_clips(o, *rig, clips, reports, &with_head));
   std::vector<Eigen::MatrixXd> head;  // per clip, 3 x T yaw, pitch, roll (stabilised takes)
   const Eigen::Matrix3d axes = face_axes(*rig);
   for (const ClipReport& r : reports) head.push_back(head_angles(r.head_rotation, axes));
   std::vector<std::string> written;
+  if (o.progress) o.progress("writing " + o.out, 1, 1);
   RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, with_head.empty() ? clips : with_head,
                                            starts, rig->map->target_names, o.out, inputs, &written,
                                            &head));

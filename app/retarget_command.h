@@ -2,6 +2,7 @@
 // correspondence map, written as an animated glTF with one animation per clip.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,9 @@ struct RetargetOptions {
   std::string report;       // optional JSON report (+ an HTML page beside it, R.html)
   std::string preview_dir;  // optional: a contact sheet per clip, <preview_dir>/<clip>.png
   TakeReadOptions read;
+  // Long work, for the caller to show: per clip, frames done of `total`, and what is being done
+  // ("2/3 animface_cheeks: solving"; "writing OUT").
+  std::function<void(const std::string& stage, int64_t done, int64_t total)> progress;
 };
 
 Status retarget(const RetargetOptions& options, std::vector<std::string>* log);

@@ -3,6 +3,7 @@
 #include <exception>
 
 #include "rigcast/cli/command.h"
+#include "rigcast/cli/progress.h"
 #include "rigcast/core/printable.h"
 
 namespace rigcast::cli {
@@ -60,6 +61,8 @@ int main(int argc, char** argv) {
       "rigcast"};
   app.set_version_flag("--version", std::string("rigcast ") + RIGCAST_VERSION);
   app.require_subcommand(1);
+  app.fallthrough();  // --quiet may follow the subcommand
+  app.add_flag("--quiet,-q", quiet(), "No progress output on stderr");
   Action action;
   add_take_commands(app, &action);
   add_pca_commands(app, &action);

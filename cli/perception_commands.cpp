@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "rigcast/cli/command.h"
+#include "rigcast/cli/progress.h"
 
 namespace rigcast::cli {
 namespace {
@@ -93,21 +94,17 @@ void add_perception_commands(CLI::App& app, Action* action) {
         if (!spec.ok()) return report(spec.status());
         o.speakers.push_back(*spec);
       }
-      const bool tty = isatty(2);
-      if (tty)
-        o.progress = [](int done, int total, int frame, int frames) {
-          if (frame != frames && frame % 10 != 1) return;
-          const int width = 30;
-          const double f = (done + static_cast<double>(frame) / frames) / total;
-          const int filled = static_cast<int>(f * width);
-          std::fprintf(stderr, "\r[%s%s] %d/%d videos, frame %d/%d ",
-                       std::string(filled, '#').c_str(), std::string(width - filled, ' ').c_str(),
-                       done + (frame == frames), total, frame, frames);
-          std::fflush(stderr);
-        };
       std::vector<std::string> log;
-      Status s = perception_render(o, &log);
-      if (tty) std::fprintf(stderr, "\n");
+      Status s = Status::Ok();
+      {
+        ProgressMeter meter("rigcast perception render", "frames");
+        o.progress = [&meter](int done, int total, int frame, int frames) {
+          meter.update(frame, frames,
+                       "video " + std::to_string(done + 1) + "/" + std::to_string(total));
+        };
+        s = perception_render(o, &log);
+        o.progress = nullptr;
+      }  // the bar's line ends before the log
       return print_log(s, log);
     };
   });

@@ -7,6 +7,7 @@
 #include "rigcast/app/map_preview.h"
 #include "rigcast/app/retarget_command.h"
 #include "rigcast/cli/command.h"
+#include "rigcast/cli/progress.h"
 #include "rigcast/retarget/rig_solver.h"
 
 namespace rigcast::cli {
@@ -82,7 +83,16 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->callback([rt, action] {
     *action = [rt] {
       std::vector<std::string> log;
-      return print_log(retarget(*rt, &log), log);
+      Status s = Status::Ok();
+      {
+        ProgressMeter meter("rigcast retarget", "frames");
+        rt->progress = [&meter](const std::string& stage, int64_t done, int64_t total) {
+          meter.update(done, total, stage);
+        };
+        s = retarget(*rt, &log);
+        rt->progress = nullptr;
+      }  // the bar's line ends before the log
+      return print_log(s, log);
     };
   });
 

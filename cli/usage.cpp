@@ -97,9 +97,10 @@ std::string unknown_flag(CLI::App& app, int argc, char** argv) {
       continue;
     }
     const std::string name = arg.substr(2, arg.find('=') - 2);
-    std::vector<std::string> known;
-    for (const CLI::Option* opt : cmd->get_options())
-      for (const std::string& l : opt->get_lnames()) known.push_back(l);
+    std::vector<std::string> known;  // the subcommand's and its parents' (--quiet falls through)
+    for (CLI::App* at = cmd; at; at = at->get_parent())
+      for (const CLI::Option* opt : at->get_options())
+        for (const std::string& l : opt->get_lnames()) known.push_back(l);
     if (name.empty() || std::find(known.begin(), known.end(), name) != known.end()) continue;
     const std::string near = closest_name(name, known);
     return where + ": unknown option --" + name +

@@ -251,7 +251,8 @@ namespace {
 // (empty without stabilisation).
 Expected<Eigen::MatrixXd> warped_markers(const RetargetRig& rig, MarkerTake& take,
                                          const std::string& name,
-                                         std::vector<Eigen::Quaterniond>* head = nullptr) {
+                                         std::vector<Eigen::Quaterniond>* head = nullptr,
+                                         const ClipProgress* progress = nullptr) {
   if (!rig.stable.empty()) {
     auto r = stabilize(take, rig.stable, rig.stable_reference);
     if (!r.ok()) return InvalidInput(name + ": " + r.status().message());
@@ -272,6 +273,7 @@ Expected<Eigen::MatrixXd> warped_markers(const RetargetRig& rig, MarkerTake& tak
   Eigen::MatrixXd targets(3 * n, t);
   Eigen::Matrix3Xd out(3, n);
   for (Eigen::Index f = 0; f < t; ++f) {
+    if (progress && *progress && f % 8192 == 0) (*progress)("warping", f / 2, t);
     const Eigen::Map<const Eigen::Matrix3Xd> x(take.positions.col(f).data(), 3, n);
     rbf_apply(rig.warp, x, out);
     for (Eigen::Index i = 0; i < n; ++i)
@@ -450,11 +452,11 @@ Status copy_from_reference(const RetargetRig& rig, MarkerTake take, const std::s
 
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
                      AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped,
-                     ReferenceShare* share) {
+                     ReferenceShare* share, const ClipProgress& progress) {
   MarkerTake original;  // semantic transfer: the reference stabilises and orders its own
   if (rig.reference) original = take;
   std::vector<Eigen::Quaterniond> head;
-  auto warped_take = warped_markers(rig, take, name, &head);
+  auto warped_take = warped_markers(rig, take, name, &head, &progress);
   if (!warped_take.ok()) return warped_take.status();
   Eigen::MatrixXd targets = std::move(*warped_take);
   if (!(take.rate_hz > 0))
@@ -471,12 +473,14 @@ Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string&
   take = MarkerTake{};  // the targets hold what the solve needs: keep peak memory down
   report = ClipReport{};
   report.name = name;
+  if (progress) progress("solving", t / 2, t);
   if (rig.reference)
     RIGCAST_RETURN_IF_ERROR(
         copy_from_reference(rig, std::move(original), name, targets, clip, report, share));
   else
     RIGCAST_RETURN_IF_ERROR(rig.solver->solve(targets, clip, report));
   report.frames = static_cast<int>(t);
+  if (progress) progress("solved", t, t);
   report.head_rotation = std::move(head);
   if (positions.cols() > 0) report.head_motion_mm = head_motion_mm(rig.source_neutral, positions);
   if (warped) *warped = std::move(targets);

@@ -73,9 +73,12 @@ Expected<RetargetRig> retarget_rig(std::shared_ptr<const Character> character,
 // missing): what a preview draws on the face.
 // With `share` and a reference rig, the clip is solved on the reference once for every
 // character that names it: `name` identifies the clip (a batch line's name).
+// With `progress`, the clip's work is reported as done of T (its frames): warping counts the
+// first half (every few thousand frames), solving the second (all at once when done).
+using ClipProgress = std::function<void(const char* stage, int64_t done, int64_t total)>;
 Status retarget_clip(const RetargetRig& rig, MarkerTake take, const std::string& name,
                      AnimationClip& clip, ClipReport& report, Eigen::MatrixXd* warped = nullptr,
-                     ReferenceShare* share = nullptr);
+                     ReferenceShare* share = nullptr, const ClipProgress& progress = {});
 
 // The work semantic transfer shares across characters (rigcast batch: hundreds of characters
 // naming one reference): each reference rig bound once, each clip solved on it once. Safe to

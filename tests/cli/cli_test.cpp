@@ -99,6 +99,32 @@ TEST(Cli, AMistypedFlagIsNamedWithTheClosestOne) {
   EXPECT_EQ(out, "rigcast info: unknown option --frobnicate; see rigcast info --help\n");
 }
 
+TEST(Cli, LongWorkShowsProgressOnStderrOnly) {
+  // Issue 24: a bar on a terminal (a pseudo-terminal through script(1)), lines elsewhere, none
+  // with --quiet; stdout keeps only what was asked for.
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  const std::string cmd = "RIGCAST_PROGRESS_NOW=1 '" + std::string(RIGCAST_EXE) +
+                          "' retarget --character " + s +
+                          "characters/rocketbox_male_08.glb --map " + s +
+                          "characters/rocketbox_male_08.map.json --markers " + s +
+                          "animface_cheeks.c3d --out '" + dir.file("o.glb") + "'";
+  ASSERT_EQ(std::system((cmd + " >'" + dir.file("out") + "' 2>'" + dir.file("err") + "'").c_str()),
+            0);
+  const std::string err = test::slurp(dir.file("err")), out = test::slurp(dir.file("out"));
+  EXPECT_NE(err.find("rigcast retarget: 100% (1499/1499 frames, "), std::string::npos) << err;
+  EXPECT_NE(err.find("1/1 animface_cheeks: warping"), std::string::npos) << err;
+  EXPECT_EQ(out.find("rigcast retarget:"), std::string::npos) << out;
+  ASSERT_EQ(std::system((cmd + " --quiet >/dev/null 2>'" + dir.file("quiet") + "'").c_str()), 0);
+  EXPECT_EQ(test::slurp(dir.file("quiet")).find("%"), std::string::npos);
+  if (std::system("command -v script >/dev/null 2>&1") != 0) GTEST_SKIP() << "no script(1)";
+  ASSERT_EQ(
+      std::system(("script -qec \"" + cmd + "\" /dev/null >'" + dir.file("tty") + "'").c_str()), 0);
+  const std::string tty = test::slurp(dir.file("tty"));
+  EXPECT_NE(tty.find("\r[########################] 100%"), std::string::npos) << tty;
+  EXPECT_NE(tty.find(" frames/s  0:00 left  1/1 animface_cheeks: solved"), std::string::npos);
+}
+
 TEST(Cli, VersionAndHelp) {
   test::TempDir dir;
   auto [rc, out] = run("--version", dir);
