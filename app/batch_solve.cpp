@@ -12,6 +12,7 @@
 #include <set>
 
 #include "rigcast/app/batch_run.h"
+#include "rigcast/app/head_joint.h"
 #include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/pca/basis_json.h"
@@ -69,6 +70,17 @@ class Progress {
   Clock::time_point start_, last_;
   std::mutex mu_;
 };
+
+// After a line's solve: its contact sheet (drawn from the stabilised clip), then the map's head
+// joint on lines whose takes were stabilised (PCA lines carry no head motion).
+Status finish_clip(const RetargetRig& rig, AnimationClip& clip, const ClipReport& rep,
+                   const Eigen::MatrixXd* warped, const std::string& preview) {
+  if (warped) RIGCAST_RETURN_IF_ERROR(write_retarget_preview(rig, clip, *warped, preview).status());
+  if (!rig.map->head_joint.empty() && !rep.head_rotation.empty())
+    RIGCAST_RETURN_IF_ERROR(
+        add_head_channel(rig, rig.map->head_joint, rig.map->file + ": head_joint", rep, clip));
+  return Status::Ok();
+}
 
 Status check_finite(const MarkerTake& take, const std::string& what) {
   for (Eigen::Index f = 0; f < take.positions.cols(); ++f)
@@ -200,8 +212,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
     s = clip.Validate();
     if (!s.ok())
       return InvalidInput((l.take.empty() ? l.params : l.take) + ": solved clip: " + s.message());
-    if (sheet) return write_retarget_preview(*rig, clip, warped, items[i].preview).status();
-    return Status::Ok();
+    return finish_clip(*rig, clip, rep, sheet ? &warped : nullptr, items[i].preview);
   };
 
   auto write_output = [&](int oi) {

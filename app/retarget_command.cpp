@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "rigcast/app/face_camera.h"
+#include "rigcast/app/head_joint.h"
 #include "rigcast/app/retarget_preview.h"
 #include "rigcast/core/atomic_file.h"
 #include "rigcast/core/closest_name.h"
@@ -133,40 +134,6 @@ Eigen::MatrixXd head_angles(const std::vector<Eigen::Quaterniond>& head,
   return out;
 }
 
-// The rotation part of an affine transform (scale and shear taken out).
-Eigen::Quaterniond rotation_of(const Eigen::Affine3d& t) {
-  Eigen::Matrix3d r, scale;
-  t.computeRotationScaling(&r, &scale);
-  return Eigen::Quaterniond(r).normalized();
-}
-
-// The head joint's local rotation per frame, turned by the actor's head rotation (`head`,
-// mesh space of `mesh_node`): world rotation H J_rest, as the joint's parent sees it.
-Expected<RotationChannel> head_channel(const Character& c, const std::string& joint, int mesh_node,
-                                       const std::vector<Eigen::Quaterniond>& head) {
-  const int n = c.find_node(joint);
-  if (n < 0) {
-    std::vector<std::string> names;
-    for (const CharacterNode& node : c.nodes) names.push_back(node.name);
-    const std::string near = closest_name(joint, names);
-    return InvalidInput(c.file + ": option 'head_joint' '" + joint +
-                        "': expected a node of the character, found none of that name" +
-                        (near.empty() ? "" : " (did you mean '" + near + "'?)"));
-  }
-  const Eigen::Quaterniond m = rotation_of(node_world_transform(c, mesh_node));
-  const Eigen::Quaterniond j = rotation_of(node_world_transform(c, n));
-  const Eigen::Quaterniond rest = c.nodes[n].rotation;
-  RotationChannel ch;
-  ch.node = n;
-  ch.values.resize(4, static_cast<Eigen::Index>(head.size()));
-  for (size_t f = 0; f < head.size(); ++f) {
-    const Eigen::Quaterniond world = m * head[f] * m.inverse();
-    const Eigen::Quaterniond local = (rest * (j.inverse() * world * j)).normalized();
-    ch.values.col(static_cast<Eigen::Index>(f)) << local.x(), local.y(), local.z(), local.w();
-  }
-  return ch;
-}
-
 // The face's left, up and forward axes in the bound mesh's space (columns), orthonormal.
 Eigen::Matrix3d face_axes(const RetargetRig& rig) {
   const CharacterMesh& mesh = rig.character->meshes[rig.binding.mesh];
@@ -255,28 +222,6 @@ Status retarget_weights(const RetargetOptions& o, std::vector<std::string>* log)
       write_animations(*character, clips, starts, target_names, o.out, inputs, &written));
   for (const auto& w : written)
     if (log) log->push_back(w + ": " + std::to_string(clips.size()) + " animation(s)");
-  return Status::Ok();
-}
-
-// The clips with a rotation channel for option 'head_joint': the actor's head rotation that
-// the map's stabilisation took out.
-Status head_joint_clips(const RetargetOptions& o, const RetargetRig& rig,
-                        const std::vector<AnimationClip>& clips,
-                        const std::vector<ClipReport>& reports,
-                        std::vector<AnimationClip>* with_head) {
-  *with_head = clips;
-  const int mesh_node = rig.character->meshes[rig.binding.mesh].nodes.empty()
-                            ? -1
-                            : rig.character->meshes[rig.binding.mesh].nodes[0];
-  for (size_t i = 0; i < clips.size(); ++i) {
-    if (reports[i].head_rotation.empty() || mesh_node < 0)
-      return InvalidInput(o.map +
-                          ": option 'head_joint' needs the head motion the map's "
-                          "stabilize takes out; the map stabilises nothing");
-    auto ch = head_channel(*rig.character, o.head_joint, mesh_node, reports[i].head_rotation);
-    if (!ch.ok()) return ch.status();
-    (*with_head)[i].rotations.push_back(std::move(*ch));
-  }
   return Status::Ok();
 }
 
@@ -451,8 +396,14 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   // The head joint turns in the written animation only: the preview draws the face in the
   // stabilised space its markers are in.
   std::vector<AnimationClip> with_head;
-  if (!o.head_joint.empty())
-    RIGCAST_RETURN_IF_ERROR(head_joint_clips(o, *rig, clips, reports, &with_head));
+  if (const std::string joint = o.head_joint.empty() ? rig->map->head_joint : o.head_joint;
+      !joint.empty()) {
+    const std::string field =
+        o.head_joint.empty() ? rig->map->file + ": head_joint" : "option 'head_joint'";
+    with_head = clips;
+    for (size_t i = 0; i < clips.size(); ++i)
+      RIGCAST_RETURN_IF_ERROR(add_head_channel(*rig, joint, field, reports[i], with_head[i]));
+  }
   std::vector<Eigen::MatrixXd> head;  // per clip, 3 x T yaw, pitch, roll (stabilised takes)
   const Eigen::Matrix3d axes = face_axes(*rig);
   for (const ClipReport& r : reports) head.push_back(head_angles(r.head_rotation, axes));

@@ -331,11 +331,13 @@ Expected<CorrespondenceMap> parse_correspondence_map(const std::string& text,
   if (j.contains("reference"))
     RIGCAST_RETURN_IF_ERROR(parse_reference(j["reference"], r, m.reference));
   if (j.contains("made_for")) RIGCAST_RETURN_IF_ERROR(parse_made_for(j["made_for"], r, m.made_for));
+  if (j.contains("head_joint"))
+    RIGCAST_RETURN_IF_ERROR(r.string(j["head_joint"], "head_joint", m.head_joint));
   // A top-level key one or two letters from a known one is a typo; other keys ("comment",
   // a pipeline's own) are kept quietly.
-  const std::vector<std::string> top = {"format",  "version",      "mesh",      "mesh_unit_mm",
-                                        "markers", "neutral",      "stabilize", "rbf",
-                                        "solver",  "target_names", "reference", "made_for"};
+  const std::vector<std::string> top = {
+      "format", "version", "mesh",         "mesh_unit_mm", "markers",  "neutral",   "stabilize",
+      "rbf",    "solver",  "target_names", "reference",    "made_for", "head_joint"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find(top.begin(), top.end(), it.key()) == top.end()) {
       const std::string near = closest_name(it.key(), top);
@@ -438,6 +440,10 @@ nlohmann::json correspondence_map_json(const CorrespondenceMap& m) {
   } else {
     j.erase("reference");
   }
+  if (!m.head_joint.empty())
+    j["head_joint"] = m.head_joint;
+  else
+    j.erase("head_joint");
   if (!m.made_for.empty()) {
     nlohmann::json o = {{"mesh_vertices", m.made_for.mesh_vertices}};
     if (!m.made_for.character.empty()) o["character"] = m.made_for.character;

@@ -22,6 +22,8 @@
 //                 "map": "ref.map.json",              // relative to this map's folder
 //                 "multipliers": {"jawOpen": 1.2},    // optional, by ARKit name: w = m w_ref + o,
 //                 "offsets": {"mouthClose": -0.05}}   // then clamped to [0, 1]
+//   "head_joint": "Bip01 Head",                      // optional: the joint the actor's head
+//                                                    // rotation (what stabilize takes out) drives
 //   "made_for": {"character": "face.glb",            // optional (map init writes it): what
 //                "mesh_vertices": 4000,              // the map was made for, and a few of the
 //                "vertices": {"0": [x, y, z], ...}}  // mesh's neutral vertices (mesh units)
@@ -112,6 +114,7 @@ struct CorrespondenceMap {
   std::map<std::string, std::string> target_names;  // map name -> mesh target name
   ReferenceRig reference;                           // empty: the character is its own
   MapOrigin made_for;                               // empty: not recorded (not checked)
+  std::string head_joint;                           // empty: the head stays still
   bool any_character = false;  // not in the file: the caller's leave to skip the made_for check
   nlohmann::json document;     // the file as read: unknown fields survive a save
   // Read from the file: what it holds that rigcast ignores but probably meant, one line each

@@ -102,6 +102,41 @@ TEST(BatchSamples, MatchesRetargetAndFailsBadLinesAlone) {
               test::slurp(d + "/retarget_params.glb"));
 }
 
+TEST(BatchSamples, TheMapsHeadJointTurnsTheHeadAsRetargetDoes) {
+  // A map naming "head_joint": batch and retarget write the same bytes, with the head channel
+  // (they differ from the map without it).
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples";
+  const std::string d = dir.path().string();
+  json map = json::parse(test::slurp(s + "/characters/rocketbox_male_08.map.json"));
+  map["head_joint"] = "Bip01 Head";
+  map["neutral"]["take"] = s + "/animface_cheeks.c3d";
+  std::ofstream(d + "/head.map.json") << map.dump(1);
+  auto [rc, out] =
+      rigcast("convert '" + s + "/animface_cheeks.c3d' '" + d + "/cheeks.c3d' --frames 0:240", dir);
+  ASSERT_EQ(rc, 0) << out;
+  const json manifest = {{"characters",
+                          {{{"name", "rocketbox"},
+                            {"file", s + "/characters/rocketbox_male_08.glb"},
+                            {"map", "head.map.json"}}}},
+                         {"lines", {{{"take", "cheeks.c3d"}}}},
+                         {"output", {{"mode", "per_line"}, {"name", "{line}.{character}.glb"}}}};
+  std::ofstream(d + "/batch.json") << manifest.dump(1);
+  std::tie(rc, out) = rigcast("batch '" + d + "/batch.json'", dir);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string retarget = "retarget --character '" + s +
+                               "/characters/rocketbox_male_08.glb' --markers '" + d +
+                               "/cheeks.c3d' --map ";
+  std::tie(rc, out) = rigcast(retarget + "'" + d + "/head.map.json' --out '" + d + "/r.glb'", dir);
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rigcast(
+      retarget + "'" + s + "/characters/rocketbox_male_08.map.json' --out '" + d + "/still.glb'",
+      dir);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_TRUE(test::slurp(d + "/cheeks.rocketbox.glb") == test::slurp(d + "/r.glb"));
+  EXPECT_FALSE(test::slurp(d + "/r.glb") == test::slurp(d + "/still.glb"));
+}
+
 TEST(BatchSamples, BadManifestAndShardAreOneLineErrors) {
   test::TempDir dir;
   std::ofstream(dir.file("b.json")) << R"({"characters": [], "lines": []})";

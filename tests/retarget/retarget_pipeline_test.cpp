@@ -489,7 +489,8 @@ TEST(LiveLinkCsv, HeadColumnsCarryTheHeadMotionStabilisingTookOut) {
   }
   o.head_joint = "Bip01 Hed";
   s = retarget(o, nullptr);
-  EXPECT_NE(s.message().find("option 'head_joint' 'Bip01 Hed': expected a node of the character"),
+  EXPECT_NE(s.message().find("option 'head_joint' 'Bip01 Hed': expected a node of the character, "
+                             "found none of that name (did you mean 'Bip01 Head'?)"),
             std::string::npos)
       << s.message();
 }
