@@ -56,4 +56,9 @@ std::string printable(std::string_view s) {
   return out;
 }
 
+std::string quoted(std::string_view s) {
+  constexpr size_t kMax = 40;
+  return "'" + printable(s.substr(0, kMax)) + (s.size() > kMax ? "...'" : "'");
+}
+
 }  // namespace rigcast

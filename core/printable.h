@@ -12,4 +12,8 @@ namespace rigcast {
 // \xNN; tab as \t.
 std::string printable(std::string_view s);
 
+// File text as a message quotes it: its first 40 bytes, printable, in single quotes, "..." when
+// cut ("'m\xe9tres'").
+std::string quoted(std::string_view s);
+
 }  // namespace rigcast

@@ -90,10 +90,6 @@ void split(std::string_view line, std::vector<std::string_view>* out) {
   }
 }
 
-std::string quoted(std::string_view s) {
-  return "'" + printable(s.substr(0, 40)) + (s.size() > 40 ? "...'" : "'");
-}
-
 // The ARKit shape a mesh target stands for: its map name's (target_names: map -> mesh) when
 // that is an ARKit spelling, else its own.
 ArkitMatch target_shape(const std::string& target,

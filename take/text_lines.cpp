@@ -137,12 +137,7 @@ void append_number(double v, std::string* out) {
   if (ec == std::errc()) out->append(buf, ptr);
 }
 
-std::string quote_for_message(std::string_view s) {
-  constexpr size_t kMax = 40;
-  std::string q = "'" + printable(s.substr(0, kMax));
-  if (s.size() > kMax) q += "...";
-  return q + "'";
-}
+std::string quote_for_message(std::string_view s) { return quoted(s); }
 
 size_t count_newlines(std::string_view s) {
   return static_cast<size_t>(std::count(s.begin(), s.end(), '\n'));
