@@ -1,6 +1,13 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
+# Every glTF a test writes is kept (tests/test_util.h, tests/blender/addon_test_util.py) for the
+# three.js test, which runs after them as the fixture's cleanup and plays them all.
+set(RIGCAST_KEPT_GLTF ${CMAKE_CURRENT_BINARY_DIR}/kept_gltf)
+set(keep_gltf FIXTURES_REQUIRED kept_gltf ENVIRONMENT RIGCAST_KEEP_GLTF=${RIGCAST_KEPT_GLTF})
+add_test(NAME kept_gltf_cleared COMMAND ${CMAKE_COMMAND} -E rm -rf ${RIGCAST_KEPT_GLTF})
+set_tests_properties(kept_gltf_cleared PROPERTIES FIXTURES_SETUP kept_gltf)
+
 # One test executable per library folder (tests/take, tests/rig, ...), mirroring the source tree;
 # tests/cli runs the executable.
 foreach(module core take rig media pca retarget perception app cli)
@@ -29,7 +36,7 @@ foreach(module core take rig media pca retarget perception app cli)
   endif()
   add_dependencies(rigcast_${module}_tests rigcast)
   gtest_discover_tests(rigcast_${module}_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 600)
+                       PROPERTIES TIMEOUT 600 ${keep_gltf})
 endforeach()
 
 # find_package(rigcast) from a program outside the tree, against a fresh install. A sanitized
@@ -72,16 +79,17 @@ foreach(t take_import map_editor result_import retarget_failure schema stock_imp
                    ${CMAKE_CURRENT_SOURCE_DIR}/blender/${t}_test.py
                    --zip ${RIGCAST_BLENDER_ZIP} --rigcast $<TARGET_FILE:rigcast>
                    --source ${PROJECT_SOURCE_DIR})
-  set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  set_tests_properties(blender_addon_${t} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 ${keep_gltf})
 endforeach()
 
-# three.js (GLTFLoader, AnimationMixer) in headless Chromium plays rigcast's outputs; screenshots
-# in tests/artifacts/three. Skipped without Chromium or the npm packages, failed under CI.
+# three.js (GLTFLoader, AnimationMixer) in headless Chromium plays rigcast's outputs: its own
+# and, last, every glTF the other tests kept; screenshots in tests/artifacts/three. Skipped without Chromium or the npm packages, failed under CI.
 add_test(NAME three_js_plays_outputs
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/three/run_three.sh $<TARGET_FILE:rigcast>
                  ${PROJECT_SOURCE_DIR} ${RIGCAST_TOOLS_DIR} ${CMAKE_CURRENT_BINARY_DIR}/artifacts/three
-                 ${RIGCAST_SHARED_DATA})
-set_tests_properties(three_js_plays_outputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+                 ${RIGCAST_SHARED_DATA} ${RIGCAST_KEPT_GLTF})
+set_tests_properties(three_js_plays_outputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+                     FIXTURES_CLEANUP kept_gltf)
 
 # The folders' dependency arrows, installed headers that include internal ones, and flag names
 # outside cli/ (README: "How the code is organised").

@@ -50,6 +50,7 @@ class TempDir {
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {
+    keep_gltf();
     std::error_code ec;
     std::filesystem::remove_all(path_, ec);
   }
@@ -57,6 +58,26 @@ class TempDir {
   const std::filesystem::path& path() const { return path_; }
 
  private:
+  // With $RIGCAST_KEEP_GLTF set, every .glb/.gltf (and the .bin files beside it) left here is
+  // copied to KEEP/<suite>.<test>/ first, so that the three.js test plays every glTF the suite
+  // writes (tests/three).
+  void keep_gltf() const {
+    const char* keep = std::getenv("RIGCAST_KEEP_GLTF");
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    if (!keep || !*keep || !info) return;
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path to =
+        fs::path(keep) / (std::string(info->test_suite_name()) + "." + info->name());
+    for (fs::recursive_directory_iterator it(path_, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string ext = it->path().extension().string();
+      if (!it->is_regular_file() || (ext != ".glb" && ext != ".gltf" && ext != ".bin")) continue;
+      const fs::path dest = to / fs::relative(it->path(), path_, ec);
+      fs::create_directories(dest.parent_path(), ec);
+      fs::copy_file(it->path(), dest, fs::copy_options::overwrite_existing, ec);
+    }
+  }
+
   std::filesystem::path path_;
 };
 

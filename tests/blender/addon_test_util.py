@@ -36,6 +36,18 @@ class TempDir:
         return self.path
 
     def __exit__(self, *exc):
+        # With $RIGCAST_KEEP_GLTF, the glTF files written here are kept for the three.js test
+        # (tests/three), under blender.<script>/.
+        keep = os.environ.get("RIGCAST_KEEP_GLTF")
+        if keep:
+            script = sys.argv[sys.argv.index("--python") + 1] if "--python" in sys.argv else "x"
+            to = os.path.join(keep, "blender." + os.path.splitext(os.path.basename(script))[0])
+            for root, _, names in os.walk(self.path):
+                for n in names:
+                    if os.path.splitext(n)[1] in (".glb", ".gltf", ".bin"):
+                        rel = os.path.relpath(os.path.join(root, n), self.path)
+                        os.makedirs(os.path.dirname(os.path.join(to, rel)), exist_ok=True)
+                        shutil.copyfile(os.path.join(root, n), os.path.join(to, rel))
         shutil.rmtree(self.path, ignore_errors=True)
 
 

@@ -4,7 +4,10 @@
 // its widest frame. Prints one JSON line per file; exits 1 when any value is off by more than
 // the tolerance.
 // Usage: node three_check.mjs --chromium PATH --modules NODE_MODULES --shots DIR
-//          [--tolerance 1e-4] FILE...   (NODE_MODULES holds three and puppeteer-core)
+//          [--tolerance 1e-4] [--root DIR] [--inputs-may-be-static 1] FILE...
+// NODE_MODULES holds three and puppeteer-core; screenshots of files under DIR are named by their
+// path below it; with --inputs-may-be-static, files another program wrote (test inputs) need only
+// load.
 import fs from 'node:fs';
 import http from 'node:http';
 import {createRequire} from 'node:module';
@@ -29,6 +32,14 @@ const page_html = `<!doctype html><html><body style="margin:0">
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
 import {MeshoptDecoder} from 'three/addons/libs/meshopt_decoder.module.js';
+import {KTX2Loader} from 'three/addons/loaders/KTX2Loader.js';
+
+// One renderer for every file; KHR_texture_basisu textures go through KTX2Loader, as a three.js
+// app that loads such characters sets it up.
+const canvas = document.getElementById('c');
+const renderer = new THREE.WebGLRenderer({canvas, antialias: true, preserveDrawingBuffer: true});
+const ktx2 = new KTX2Loader().setTranscoderPath('/three/examples/jsm/libs/basis/')
+    .detectSupport(renderer);
 
 async function accessor(parser, i) {
   const a = await parser.getDependency('accessor', i);
@@ -44,16 +55,21 @@ async function accessor(parser, i) {
 
 function meshes_of(obj) {
   const out = [];
-  obj.traverse((o) => { if (o.isMesh && o.morphTargetInfluences) out.push(o); });
+  // Meshes, and point or line primitives (glTF modes 0-3), which three.js morphs alike.
+  obj.traverse((o) => {
+    if ((o.isMesh || o.isPoints || o.isLine) && o.morphTargetInfluences) out.push(o);
+  });
   return out;
 }
 
 window.check = async (url) => {
   const loader = new GLTFLoader();
   loader.setMeshoptDecoder(MeshoptDecoder);
+  loader.setKTX2Loader(ktx2);
   const gltf = await loader.loadAsync(url);
   const json = gltf.parser.json;
-  const result = {clips: 0, checks: 0, worst_weight: 0, worst_rotation: 0, widest: null};
+  const result = {clips: 0, checks: 0, worst_weight: 0, worst_rotation: 0, widest: null,
+                  generator: (json.asset || {}).generator || ''};
   let widest = {score: -1};
   for (let a = 0; a < (json.animations || []).length; ++a) {
     const anim = json.animations[a];
@@ -160,8 +176,6 @@ window.check = async (url) => {
     mixer.setTime(widest.time);
     result.widest = {clip: gltf.animations[widest.anim].name, time: widest.time};
   }
-  const canvas = document.getElementById('c');
-  const renderer = new THREE.WebGLRenderer({canvas, antialias: true, preserveDrawingBuffer: true});
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0x202020);
   scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 2.0));
@@ -181,6 +195,7 @@ window.check = async (url) => {
     for (const m of mesh.geometry.morphAttributes.position || [])
       for (let i = 0; i < m.count; ++i) largest = Math.max(largest, moved(m, i));
   for (const mesh of meshes_of(gltf.scene)) {
+    if (!mesh.isMesh) continue;  // getVertexPosition poses meshes only
     const pos = mesh.geometry.attributes.position;
     const morphs = mesh.geometry.morphAttributes.position || [];
     for (let i = 0; i < pos.count; ++i) {
@@ -253,13 +268,19 @@ try {
       failed = true;
       continue;
     }
-    const shot = path.join(opt.shots, path.basename(files[i]).replace(/\.(glb|gltf)$/, '') + '.png');
+    // Named by the path under --root (a kept test output: <suite>.<test>/<file>), else the file.
+    const name = opt.root ? path.relative(path.resolve(opt.root), files[i]).split(path.sep).join('.')
+                          : path.basename(files[i]);
+    const shot = path.join(opt.shots, name.replace(/\.(glb|gltf)$/, '') + '.png');
     fs.writeFileSync(shot, Buffer.from(r.png.split(',')[1], 'base64'));
     delete r.png;
     r.file = files[i];
     r.screenshot = shot;
-    r.ok = r.clips > 0 && r.checks > 0 && r.worst_weight <= tolerance &&
-           r.worst_rotation <= tolerance;
+    // A file without animations passes by loading when it is not rigcast's (a character a test
+    // wrote as input); everything rigcast writes is animated and must play.
+    const input = r.clips === 0 && opt['inputs-may-be-static'] && !r.generator.startsWith('rigcast');
+    r.ok = input || (r.clips > 0 && r.checks > 0 && r.worst_weight <= tolerance &&
+                     r.worst_rotation <= tolerance);
     if (!r.ok) failed = true;
     console.log(JSON.stringify(r));
   }
