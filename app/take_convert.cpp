@@ -1,12 +1,14 @@
 #include "rigcast/app/take_convert.h"
 
+#include <cstdio>
 #include <filesystem>
 
 #include "rigcast/core/atomic_file.h"
 
 namespace rigcast {
 
-Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warnings) {
+Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warnings,
+                    std::vector<std::string>* log) {
   RIGCAST_RETURN_IF_ERROR(check_not_same_file(o.input, o.output));
   if (format_for_extension(o.output) == TakeFormat::kUnknown)
     return InvalidInput(o.output + ": extension: expected .c3d, .trc or .csv");
@@ -36,7 +38,17 @@ Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warni
     take->valid = take->valid.middleCols(a, c).eval();
     take->first_frame += o.first;
   }
-  return write_take(*take, o.output);
+  RIGCAST_RETURN_IF_ERROR(write_take(*take, o.output));
+  if (log) {
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(o.output, ec);
+    char line[160];
+    std::snprintf(line, sizeof line, ": %d markers x %lld frames at %g Hz, %llu bytes",
+                  take->marker_count(), static_cast<long long>(take->frame_count()), take->rate_hz,
+                  static_cast<unsigned long long>(ec ? 0 : bytes));
+    log->push_back("wrote " + o.output + line);
+  }
+  return Status();
 }
 
 }  // namespace rigcast

@@ -19,7 +19,9 @@ struct TakeConvertOptions {
   int64_t end = -1;
 };
 
-// Refuses an output that is the input; the output appears atomically or not at all.
-Status take_convert(const TakeConvertOptions& options, std::vector<std::string>* warnings);
+// Refuses an output that is the input; the output appears atomically or not at all. `log`
+// (optional) gets one line saying what was written.
+Status take_convert(const TakeConvertOptions& options, std::vector<std::string>* warnings,
+                    std::vector<std::string>* log = nullptr);
 
 }  // namespace rigcast

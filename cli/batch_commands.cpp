@@ -4,6 +4,7 @@
 
 #include "rigcast/app/batch.h"
 #include "rigcast/cli/command.h"
+#include "rigcast/core/printable.h"
 
 namespace rigcast::cli {
 
@@ -37,8 +38,8 @@ void add_batch_commands(CLI::App& app, Action* action) {
       batch_tune_allocator();
       std::vector<std::string> log;
       Status s = run_batch(a->batch, nullptr, &log);
-      for (const auto& line : log) std::printf("%s\n", flag_names(line).c_str());
-      std::fflush(stdout);
+      for (const auto& line : log)
+        std::fprintf(stderr, "%s\n", printable(flag_names(line)).c_str());
       return report(s);
     };
   });

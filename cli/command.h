@@ -33,7 +33,8 @@ std::string unknown_flag(CLI::App& app, int argc, char** argv);
 std::string flag_names(std::string message);
 // Prints "rigcast: <message>" on one line to stderr and returns the exit code for it.
 int report(const Status& status);
-// On success prints the command's log lines to stdout; then report(status).
+// On success prints the command's log lines (what it wrote) to stderr, which keeps stdout for
+// what was asked for (--json, CSV); then report(status).
 int print_log(const Status& status, const std::vector<std::string>& log);
 // Prints each warning as "rigcast: warning: <text>".
 void print_warnings(const std::vector<std::string>& warnings);

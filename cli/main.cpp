@@ -42,7 +42,7 @@ int report(const Status& status) {
 
 int print_log(const Status& s, const std::vector<std::string>& log) {
   if (s.ok())
-    for (const auto& line : log) std::printf("%s\n", printable(flag_names(line)).c_str());
+    for (const auto& line : log) std::fprintf(stderr, "%s\n", printable(flag_names(line)).c_str());
   return report(s);
 }
 

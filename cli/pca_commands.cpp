@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "rigcast/cli/command.h"
+#include "rigcast/cli/progress.h"
 
 namespace rigcast::cli {
 namespace {
@@ -44,6 +45,23 @@ Status finish_corpus(CorpusArgs& a) {
   return Status::Ok();
 }
 
+// Runs `work` (pca fit or evaluate) with the corpus's take-by-take progress on stderr; the
+// meter's line ends before the log is printed.
+template <typename Work>
+int with_progress(const char* command, CorpusOptions* corpus, Work work) {
+  std::vector<std::string> log;
+  Status s;
+  {
+    ProgressMeter meter(command, "takes");
+    corpus->progress = [&meter](const std::string& stage, int64_t done, int64_t total) {
+      meter.update(done, total, stage);
+    };
+    s = work(&log);
+    corpus->progress = nullptr;
+  }
+  return print_log(s, log);
+}
+
 }  // namespace
 
 void add_pca_commands(CLI::App& app, Action* action) {
@@ -58,8 +76,9 @@ void add_pca_commands(CLI::App& app, Action* action) {
     *action = [fit] {
       if (Status s = finish_corpus(fit->first); !s.ok()) return report(s);
       fit->second.corpus = fit->first.options;
-      std::vector<std::string> log;
-      return print_log(pca_fit(fit->second, &log), log);
+      return with_progress(
+          "rigcast pca fit", &fit->second.corpus,
+          [&](std::vector<std::string>* log) { return pca_fit(fit->second, log); });
     };
   });
 
@@ -115,8 +134,9 @@ void add_pca_commands(CLI::App& app, Action* action) {
     *action = [ev] {
       if (Status s = finish_corpus(ev->first); !s.ok()) return report(s);
       ev->second.corpus = ev->first.options;
-      std::vector<std::string> log;
-      return print_log(pca_evaluate(ev->second, &log), log);
+      return with_progress(
+          "rigcast pca evaluate", &ev->second.corpus,
+          [&](std::vector<std::string>* log) { return pca_evaluate(ev->second, log); });
     };
   });
 }

@@ -74,10 +74,10 @@ int run_info(const InfoOptions& o) {
 }
 
 int run_convert(const TakeConvertOptions& o) {
-  std::vector<std::string> warnings;
-  Status s = take_convert(o, &warnings);
+  std::vector<std::string> warnings, log;
+  Status s = take_convert(o, &warnings, &log);
   if (s.ok()) print_warnings(warnings);
-  return report(s);
+  return print_log(s, log);
 }
 
 }  // namespace

@@ -52,9 +52,12 @@ Expected<CorpusScatter> corpus_scatter(const CorpusOptions& o) {
   CorpusScatter out;
   out.stabilization = o.stabilization;
   std::vector<std::string> names;  // the first take's selected markers; every take must match
+  int64_t total = 0, done = 0;
+  for (const SpeakerSpec& spec : o.speakers) total += static_cast<int64_t>(spec.files.size());
   for (const SpeakerSpec& spec : o.speakers) {
     std::vector<SpeakerScatter> parts;
     for (const std::string& file : spec.files) {
+      if (o.progress) o.progress(spec.name + ": " + file, done++, total);
       auto take = read_take(file, o.read, &out.warnings);
       if (!take.ok()) return take.status();
       TakeNote note{spec.name, file, take->frame_count()};
@@ -91,6 +94,7 @@ Expected<CorpusScatter> corpus_scatter(const CorpusOptions& o) {
     }
     out.speakers.push_back(pooled_scatter(parts, spec.name));
   }
+  if (o.progress) o.progress("takes read", total, total);
   return out;
 }
 

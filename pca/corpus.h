@@ -3,6 +3,8 @@
 // in memory at a time: a paper-sized corpus (3 x 66,000 frames) never sits in RAM whole.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,8 @@ struct CorpusOptions {
   StabilizeSettings stabilization;
   MarkerSelection selection;  // applied after stabilisation
   TakeReadOptions read;
+  // Called before each take is read ("cheeks: take.c3d", takes done, takes in all); optional.
+  std::function<void(const std::string& stage, int64_t done, int64_t total)> progress;
 };
 
 struct TakeNote {

@@ -487,7 +487,7 @@ def fit_map(s, context=None):
     """`rigcast map init` from the editor: the markers with a vertex assigned (at least 3) are the
     landmarks, every other marker of the list is placed by the similarity fit and the landmark
     registration and snapped onto the surface; markers the list leaves out stay out. The result
-    is loaded into the editor (a failure leaves it as it was) and its log returned."""
+    is loaded into the editor (a failure leaves it as it was) and its log lines returned."""
     landmarks = [(m.name, m.vertex) for m in s.markers if m.vertex >= 0]
     if len(landmarks) < 3:
         raise MapError("assign at least 3 landmark vertices first (nose tip, mouth corners, chin, "
@@ -514,7 +514,7 @@ def fit_map(s, context=None):
             args += ["--drop", "|".join(re.escape(n) for n in left_out)]
         if s.stabilize.strip():
             args += ["--stabilize", s.stabilize.strip()]
-        log, _ = runner.run(args)
+        _, stderr = runner.run(args)
         mesh_object = s.mesh_object
         load_map(s, out, context)
         if mesh_object is not None:
@@ -525,7 +525,7 @@ def fit_map(s, context=None):
         doc.setdefault("neutral", {})["take"] = take
         s.document = json.dumps(doc)
         s.neutral_take = take
-        return log
+        return runner.log_lines(stderr)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -629,8 +629,7 @@ class RIGCAST_OT_map_fit(bpy.types.Operator):
         except (MapError, OSError, runner.RigcastError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        last = [line for line in log.splitlines() if line.strip()]
-        self.report({"INFO"}, last[-1] if last else "map fitted")
+        self.report({"INFO"}, log[-1] if log else "map fitted")
         return {"FINISHED"}
 
 

@@ -102,9 +102,8 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
             shutil.rmtree(tmp, ignore_errors=True)
         for line in runner.warnings(stderr):
             self.report({"WARNING"}, line)
-        for line in stdout.splitlines():  # per clip: frames, fit error, jitter
-            if line.strip():
-                self.report({"INFO"}, line)
+        for line in runner.log_lines(stderr):  # per clip: frames, fit error, jitter
+            self.report({"INFO"}, line)
         self.report({"INFO"}, "%d clip(s) imported from %s" % (len(layout), out))
         return {"FINISHED"}
 

@@ -30,10 +30,17 @@ def executable():
     return found
 
 
+def command(args):
+    """The command line: rigcast's progress lines are for terminals and logs, so --quiet."""
+    return [executable(), "--quiet"] + [str(a) for a in args]
+
+
 def run(args, progress=None):
     """Runs rigcast with `args`; returns (stdout, stderr). Raises RigcastError on failure.
-    `progress`, when given, is called about ten times a second while rigcast runs."""
-    cmd = [executable()] + [str(a) for a in args]
+    stdout holds only what was asked for (--json, schemas); what rigcast did and wrote is on
+    stderr (log_lines, warnings). `progress`, when given, is called about ten times a second
+    while rigcast runs."""
+    cmd = command(args)
     try:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     except OSError as e:
@@ -61,7 +68,7 @@ class Job:
     a chatty run cannot fill a pipe and stall."""
 
     def __init__(self, args):
-        cmd = [executable()] + [str(a) for a in args]
+        cmd = command(args)
         self._out = tempfile.TemporaryFile()
         self._err = tempfile.TemporaryFile()
         self._t0 = time.monotonic()
@@ -93,9 +100,18 @@ class Job:
         return out, err
 
 
+WARNING = "rigcast: warning: "
+
+
 def warnings(stderr):
-    """rigcast's "rigcast: warning: ..." lines."""
-    return [line for line in stderr.splitlines() if line.strip()]
+    """rigcast's "rigcast: warning: ..." lines, without the prefix."""
+    return [line[len(WARNING):] for line in stderr.splitlines() if line.startswith(WARNING)]
+
+
+def log_lines(stderr):
+    """What rigcast did and wrote (its success lines): stderr's lines but the warnings."""
+    return [line for line in stderr.splitlines()
+            if line.strip() and not line.startswith(WARNING)]
 
 
 def info(path, extra=()):

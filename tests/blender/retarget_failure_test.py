@@ -164,4 +164,15 @@ with u.TempDir() as tmp:
         time.sleep(0.05)
     u.check(json.loads(job.result()[0])["markers"] == json.loads(
         u.rigcast(a, "info", take, "--json").stdout)["markers"], "job output")
+    # A good run: what rigcast wrote comes as log lines (stderr), without progress lines;
+    # stdout is empty.
+    good_map = u.sample(a, "characters", "rocketbox_male_08.map.json")
+    out, err = runner.run(["retarget", "--character", character, "--map", good_map, "--markers",
+                           take, "--out",
+                           os.path.join(tmp, "good.glb")])
+    u.check(out == "", "retarget printed on stdout: %r" % out)
+    u.check(any("good.glb" in line for line in runner.log_lines(err)),
+            "no log line names the output: %r" % err)
+    u.check(not any(w.startswith("rigcast:") for w in runner.warnings(err)), "warning prefix")
+    u.check("frames/s" not in err, "progress lines reached the add-on: %r" % err)
 print("retarget_failure_test: OK")

@@ -115,6 +115,16 @@ TEST(Cli, LongWorkShowsProgressOnStderrOnly) {
   EXPECT_NE(err.find("rigcast retarget: 100% (1499/1499 frames, "), std::string::npos) << err;
   EXPECT_NE(err.find("1/1 animface_cheeks: warping"), std::string::npos) << err;
   EXPECT_EQ(out.find("rigcast retarget:"), std::string::npos) << out;
+  // pca fit and evaluate count the takes they read.
+  const std::string fit = "RIGCAST_PROGRESS_NOW=1 '" + std::string(RIGCAST_EXE) +
+                          "' pca fit --speaker a=" + s + "animface_cheeks.c3d --speaker b=" + s +
+                          "animface_eyebrows.c3d --out '" + dir.file("basis.json") + "'";
+  ASSERT_EQ(std::system((fit + " >'" + dir.file("out") + "' 2>'" + dir.file("err") + "'").c_str()),
+            0);
+  EXPECT_NE(test::slurp(dir.file("err")).find("rigcast pca fit: 50% (1/2 takes, "),
+            std::string::npos)
+      << test::slurp(dir.file("err"));
+  EXPECT_EQ(test::slurp(dir.file("out")), "");
   ASSERT_EQ(std::system((cmd + " --quiet >/dev/null 2>'" + dir.file("quiet") + "'").c_str()), 0);
   EXPECT_EQ(test::slurp(dir.file("quiet")).find("%"), std::string::npos);
   if (std::system("command -v script >/dev/null 2>&1") != 0) GTEST_SKIP() << "no script(1)";
@@ -123,6 +133,48 @@ TEST(Cli, LongWorkShowsProgressOnStderrOnly) {
   const std::string tty = test::slurp(dir.file("tty"));
   EXPECT_NE(tty.find("\r[########################] 100%"), std::string::npos) << tty;
   EXPECT_NE(tty.find(" frames/s  0:00 left  1/1 animface_cheeks: solved"), std::string::npos);
+}
+
+TEST(Cli, WhatACommandWroteGoesToStderrAndStdoutHoldsOnlyWhatWasAsked) {
+  // Issue 24: stdout is for --json, CSV and descriptions a user pipes on; every command that
+  // writes files says so on stderr (a line naming what it wrote).
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/", d = dir.path().string();
+  const std::string corpus = "--speaker cheeks=" + s +
+                             "animface_cheeks.c3d --speaker eyebrows=" + s +
+                             "animface_eyebrows.c3d --stabilize " +
+                             "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop --drop 'Leye_.*|Reye_.*'";
+  const std::string character = "--character " + s + "characters/rocketbox_male_08.glb --map " + s +
+                                "characters/rocketbox_male_08.map.json";
+  const std::vector<std::pair<std::string, std::string>> commands = {
+      {"convert " + s + "animface_cheeks.c3d " + d + "/c.trc --frames 0:200", d + "/c.trc"},
+      {"pca evaluate " + corpus + " --no-png --out " + d + "/eval", d + "/eval"},
+      {"pca fit " + corpus + " --out " + d + "/basis.json", d + "/basis.json"},
+      {"pca project --basis " + d + "/basis.json --markers " + s +
+           "animface_cheeks.c3d --k 33 --out " + d + "/p.f32",
+       d + "/p.f32"},
+      {"pca reconstruct --basis " + d + "/basis.json --params " + d + "/p.f32 --mean-from " + s +
+           "animface_cheeks.c3d --out " + d + "/r.c3d",
+       d + "/r.c3d"},
+      {"perception plan --eval " + d + "/eval --sentences 1 --subjects 40 --out " + d + "/plan",
+       d + "/plan"},
+      {"retarget " + character + " --markers " + d + "/c.trc --out " + d + "/o.glb", d + "/o.glb"},
+      {"retarget " + character + " --markers " + d + "/c.trc --out " + d + "/o.csv", d + "/o.csv"},
+      {"map preview " + character + " --out " + d + "/map.png", d + "/map.png"},
+  };
+  for (const auto& [args, wrote] : commands) {
+    const std::string cmd = "'" + std::string(RIGCAST_EXE) + "' " + args + " >'" + d +
+                            "/stdout' 2>'" + d + "/stderr' </dev/null";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << args << ": " << test::slurp(d + "/stderr");
+    EXPECT_EQ(test::slurp(d + "/stdout"), "") << args;
+    EXPECT_NE(test::slurp(d + "/stderr").find(wrote), std::string::npos)
+        << args << ": stderr does not name " << wrote << ": " << test::slurp(d + "/stderr");
+  }
+  // What was asked for: a description, as JSON with --json.
+  const std::string info = "'" + std::string(RIGCAST_EXE) + "' info --json " + d + "/c.trc >'" + d +
+                           "/stdout' 2>'" + d + "/stderr'";
+  ASSERT_EQ(std::system(info.c_str()), 0);
+  EXPECT_EQ(nlohmann::json::parse(test::slurp(d + "/stdout"))["frames"], 200);
 }
 
 TEST(Cli, VersionAndHelp) {

@@ -62,8 +62,10 @@ TEST(PerceptionCli, DemoChainOnTheBundledSamples) {
               "--seed 3 --out '" + dir.file("plan") + "'",
           dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("6 conditions x 1 sentences x 20 bins: 120 comparisons"), std::string::npos)
-      << r.out;
+  // What a command did goes to stderr; stdout holds only what was asked for.
+  EXPECT_NE(r.err.find("6 conditions x 1 sentences x 20 bins: 120 comparisons"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.out, "");
   r = run(
       "perception simulate --plan '" + dir.file("plan") + "' --out '" + dir.file("votes.csv") + "'",
       dir);
@@ -72,7 +74,8 @@ TEST(PerceptionCli, DemoChainOnTheBundledSamples) {
               "' --out '" + dir.file("analysis") + "'",
           dir);
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("chosen k = "), std::string::npos);
+  EXPECT_NE(r.err.find("chosen k = "), std::string::npos);
+  EXPECT_EQ(r.out, "");
   EXPECT_TRUE(fs::exists(dir.file("analysis/report.html")));
   const auto chosen = nlohmann::json::parse(test::slurp(dir.file("analysis/chosen_k.json")));
   EXPECT_GE(chosen["k"].get<int>(), 1);
