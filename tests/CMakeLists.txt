@@ -73,7 +73,7 @@ endif()
 
 # The Blender add-on, installed from its zip into headless Blender (tests/blender/*_test.py);
 # skipped with a message when Blender is missing, failed when it is missing under CI.
-foreach(t take_import map_editor result_import retarget_failure schema stock_import)
+foreach(t take_import map_editor result_import retarget_failure schema stock_import drive_scene)
   add_test(NAME blender_addon_${t}
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender.sh
                    ${CMAKE_CURRENT_SOURCE_DIR}/blender/${t}_test.py

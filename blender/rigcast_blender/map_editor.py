@@ -10,8 +10,8 @@ import struct
 import tempfile
 
 import bpy
-from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
-                       IntProperty, PointerProperty, StringProperty)
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+                       FloatVectorProperty, IntProperty, PointerProperty, StringProperty)
 
 from . import runner
 
@@ -137,6 +137,9 @@ class RigcastSettings(bpy.types.PropertyGroup):
                                   default="MAP")
     output: StringProperty(name="Output", subtype="FILE_PATH",
                            description="Where rigcast writes the result (empty: a temp file)")
+    import_copy: BoolProperty(name="Import a copy", default=False,
+                              description="Import the result as a new character instead of "
+                                          "animating the map's mesh object in the scene")
 
 
 def _add_number_properties(cls):

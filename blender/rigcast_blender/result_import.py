@@ -3,6 +3,7 @@
 # datablock (shape keys, armature), as NLA strips one after another on a "rigcast" track.
 import json
 import os
+import re
 import struct
 
 import bpy
@@ -174,6 +175,136 @@ def import_result(context, path):
 
 class ImportFailed(RuntimeError):
     """A rigcast result could not be imported; the scene is unchanged."""
+
+
+def _base(name):
+    # Blender suffixes duplicate names (Face.001): the copy's objects carry the scene's names so.
+    return re.sub(r"\.\d{3}$", "", name)
+
+
+def _armature_of(obj):
+    """The armature object that deforms `obj` (modifier first, else parent), or None."""
+    for m in getattr(obj, "modifiers", []):
+        if m.type == "ARMATURE" and m.object is not None:
+            return m.object
+    return obj.parent if obj.parent is not None and obj.parent.type == "ARMATURE" else None
+
+
+def _counterpart(copy, mesh_object, scene_objects):
+    """The scene object that plays `copy`'s part (an object the result's import made): the map's
+    mesh for the copy of its mesh, its armature for the copy's armature, else the object of the
+    same name (without Blender's .001) and kind: same vertex count for meshes, every bone for
+    armatures. None when there is none."""
+    if copy.type == "MESH" and mesh_object is not None and \
+            _base(copy.data.name) == _base(mesh_object.data.name):
+        return mesh_object
+    if copy.type == "ARMATURE" and mesh_object is not None:
+        arm = _armature_of(mesh_object)
+        if arm is not None and _base(arm.name) == _base(copy.name):
+            return arm
+    for obj in scene_objects:
+        if obj.type != copy.type or _base(obj.name) != _base(copy.name):
+            continue
+        if copy.type == "MESH" and len(obj.data.vertices) != len(copy.data.vertices):
+            continue
+        if copy.type == "ARMATURE" and \
+                not {b.name for b in copy.data.bones} <= {b.name for b in obj.data.bones}:
+            continue
+        return obj
+    return None
+
+
+def _missing_paths(action, idb):
+    """The channels of `action` that `idb` lacks (shape keys or bones by name)."""
+    missing = []
+    for fc in action.fcurves:
+        m = re.match(r'(key_blocks|pose\.bones)\["(.+?)"\]', fc.data_path)
+        if not m:
+            continue
+        have = idb.key_blocks if m.group(1) == "key_blocks" else idb.pose.bones
+        if m.group(2) not in have and m.group(2) not in missing:
+            missing.append(m.group(2))
+    return missing
+
+
+def _move_track(source, target):
+    """`source`'s rigcast track (its clips as strips) onto `target`, replacing the track an
+    earlier result left there (its actions are removed when nothing else uses them)."""
+    ad = target.animation_data or target.animation_data_create()
+    for track in [t for t in ad.nla_tracks if t.name == TRACK]:
+        old = [st.action for st in track.strips if st.action is not None]
+        ad.nla_tracks.remove(track)
+        for action in old:
+            if action.users == 0:
+                bpy.data.actions.remove(action)
+    ad.action = None
+    track = ad.nla_tracks.new()
+    track.name = TRACK
+    for st in source.animation_data.nla_tracks[TRACK].strips:
+        new = track.strips.new(st.name, int(round(st.frame_start)), st.action)
+        new.name = st.name
+
+
+def drive_scene(context, path, mesh_object):
+    """Plays a rigcast result on the character already in the scene (the map's mesh object, the
+    meshes that move with it, its armature) instead of adding a copy: the result is imported,
+    its clips moved onto the scene's objects as they are (one "rigcast" NLA track each, which a
+    later result replaces), and the imported copy removed. Returns (layout, driven objects,
+    rates). Raises ImportFailed, the scene unchanged, when an animated part of the result has no
+    counterpart in the scene or lacks a shape key or bone the result drives."""
+    scene = context.scene
+    state = _snapshot(scene)
+    layout, new, rates = import_result(context, path)
+    try:
+        scene_objects = [o for o in scene.objects if o not in new]
+        moves = []
+        for copy in new:
+            ids = [(copy, copy)] if copy.animation_data else []
+            keys = copy.data.shape_keys if copy.type == "MESH" and copy.data else None
+            if keys is not None and keys.animation_data:
+                ids.append((copy, keys))
+            for owner, idb in ids:
+                if TRACK not in idb.animation_data.nla_tracks:
+                    continue
+                target = _counterpart(owner, mesh_object, scene_objects)
+                if target is None:
+                    raise RuntimeError("the result drives %s '%s', which is not in the scene "
+                                       "(import the character first, or choose Import a copy)"
+                                       % (owner.type.lower(), _base(owner.name)))
+                tid = target if idb is owner else target.data.shape_keys
+                if tid is None:
+                    raise RuntimeError("'%s' has no shape keys; the result drives %d"
+                                       % (target.name, len(idb.key_blocks) - 1))
+                for st in idb.animation_data.nla_tracks[TRACK].strips:
+                    missing = _missing_paths(st.action, tid)
+                    if missing:
+                        raise RuntimeError("'%s' lacks %d of the result's %s: %s" % (
+                            target.name, len(missing),
+                            "shape keys" if idb is not owner else "bones",
+                            ", ".join(missing[:5]) + (" ..." if len(missing) > 5 else "")))
+                moves.append((idb, tid, target))
+        for idb, tid, _ in moves:
+            _move_track(idb, tid)
+        driven = []
+        for _, _, target in moves:
+            if target not in driven:
+                driven.append(target)
+        # The copy goes; the actions its clips became stay (the scene's objects play them).
+        kept = {st.action for idb, _, _ in moves
+                for st in idb.animation_data.nla_tracks[TRACK].strips}
+        for kind in _KINDS:
+            coll = getattr(bpy.data, kind, None)
+            if coll is None or kind not in state or not hasattr(coll, "remove"):
+                continue
+            for idb in [d for d in coll if d not in state[kind] and d not in kept]:
+                try:
+                    coll.remove(idb)
+                except (RuntimeError, ReferenceError, TypeError):
+                    pass
+        return layout, driven, rates
+    except Exception as e:
+        _restore(scene, state)
+        raise ImportFailed("%s: %s" % (path, e)) from e
 
 
 class IMPORT_SCENE_OT_rigcast_result(bpy.types.Operator, ImportHelper):

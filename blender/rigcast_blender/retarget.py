@@ -1,6 +1,7 @@
 # Retarget: runs `rigcast retarget` with the editor's map on marker takes (or PCA parameter
-# files) and imports the result. Nothing in the scene changes until rigcast has succeeded; when
-# it fails its message is shown as written.
+# files) and plays the result on the character in the scene (the map's mesh object), or imports
+# it as a new copy when asked or when that mesh is not in the scene. Nothing in the scene changes
+# until rigcast has succeeded; when it fails its message is shown as written.
 import os
 import shutil
 import tempfile
@@ -54,6 +55,11 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
     solver: EnumProperty(name="Solver", items=[("PANEL", "Panel's", ""), ("MAP", "From map", "")]
                          + SOLVERS, default="PANEL")
     out: StringProperty(name="Output", subtype="FILE_PATH", description="Empty: the panel's")
+    into: EnumProperty(name="Into", default="PANEL", items=[
+        ("PANEL", "Panel's", ""),
+        ("SCENE", "Scene's character", "Animate the map's mesh object (and its armature and the "
+                  "meshes that move with it) already in the scene"),
+        ("COPY", "A new copy", "Import the result as another character, the scene's untouched")])
 
     def _prepare(self, context):
         """(rigcast arguments, temp folder, output path); raises _Cancel."""
@@ -93,8 +99,19 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
         """Imports the result after rigcast succeeded. The temp folder (map, report and, with
         the default output, the result itself once imported) is always removed; a chosen
         output file stays for the user."""
+        s = map_editor.settings(context)
+        copy = self.into == "COPY" or (self.into == "PANEL" and s.import_copy)
+        target = None if copy else s.mesh_object
+        if target is not None and context.scene.objects.get(target.name) != target:
+            target = None  # the map's mesh was deleted or is in another scene
         try:
-            layout, _, _ = result_import.import_result(context, out)
+            if target is not None:
+                layout, driven, _ = result_import.drive_scene(context, out, target)
+                done = "drive %s" % ", ".join("'%s'" % o.name for o in driven)
+            else:
+                layout, _, _ = result_import.import_result(context, out)
+                done = "imported as a new character" + (
+                    "" if copy else " (the map's mesh is not in the scene)")
         except result_import.ImportFailed as e:  # the scene is as it was; names the file
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -104,7 +121,7 @@ class RIGCAST_OT_retarget(bpy.types.Operator):
             self.report({"WARNING"}, line)
         for line in runner.log_lines(stderr):  # per clip: frames, fit error, jitter
             self.report({"INFO"}, line)
-        self.report({"INFO"}, "%d clip(s) imported from %s" % (len(layout), out))
+        self.report({"INFO"}, "%d clip(s) from %s %s" % (len(layout), out, done))
         return {"FINISHED"}
 
     def _fail(self, tmp, message):
@@ -252,6 +269,7 @@ class VIEW3D_PT_rigcast_retarget(bpy.types.Panel):
             col.prop(s, "speaker")
         col.prop(s, "solver_override")
         col.prop(s, "output")
+        col.prop(s, "import_copy")
         col.operator("rigcast.retarget", icon="PLAY")
 
 
