@@ -176,10 +176,13 @@ Status write_animations(const Character& character, const std::vector<AnimationC
     for (const auto& in : inputs) RIGCAST_RETURN_IF_ERROR(check_not_same_file(in, path));
     files.emplace_back(path, std::move(*curves));
   }
-  for (const auto& [path, curves] : files) {
-    RIGCAST_RETURN_IF_ERROR(write_live_link_csv(curves, path));
-    written->push_back(path);
-  }
+  // All clips' files or none: a failure on the last leaves the earlier ones unwritten too.
+  std::vector<std::string> paths;
+  for (const auto& file : files) paths.push_back(file.first);
+  RIGCAST_RETURN_IF_ERROR(write_files_atomic(paths, [&](size_t i, std::FILE* f) {
+    return write_live_link_csv(files[i].second, f, files[i].first);
+  }));
+  written->insert(written->end(), paths.begin(), paths.end());
   return Status::Ok();
 }
 

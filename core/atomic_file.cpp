@@ -71,6 +71,55 @@ Status link_into_place(int fd, const std::string& path) {
   return IoError(path + ": cannot find a free temporary name beside it");
 }
 
+// Writes a named temporary beside `path` (temporary_name's form, mkstemp), flushed and synced,
+// with an ordinary file's mode; returns its name. On failure nothing is left behind.
+Expected<std::string> named_temporary(const std::string& path,
+                                      const std::function<Status(std::FILE*)>& write) {
+  std::string tmpl = path + ".tmp.XXXXXX";  // mkstemp's form of temporary_name
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) {
+    const int err = errno;
+    // The usual cause is a folder that is not there: say so, and what to do.
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    std::error_code ec;
+    if (err == ENOENT && !folder.empty() && !std::filesystem::is_directory(folder, ec))
+      return IoError(path + ": the folder " + folder.string() +
+                     " does not exist (create it first, or write somewhere else)");
+    return IoError(path + ": cannot create a temporary file: " + std::strerror(err));
+  }
+  const std::string tmp(name.data());
+  std::FILE* f = ::fdopen(fd, "wb");
+  if (!f) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return IoError(path + ": cannot open the temporary file: " + std::strerror(errno));
+  }
+  std::setvbuf(f, nullptr, _IOFBF, 1 << 20);
+  Status s = write(f);
+  const Status done = finish(f, path);
+  if (s.ok()) s = done;
+  if (!s.ok()) {
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  // mkstemp makes 0600 files; outputs are ordinary files.
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::chmod(tmp.c_str(), 0666 & ~mask);
+  return tmp;
+}
+
+// `tmp` renamed to `path`; on failure `tmp` is removed.
+Status rename_into_place(const std::string& tmp, const std::string& path) {
+  if (std::rename(tmp.c_str(), path.c_str()) == 0) return Status::Ok();
+  const Status s =
+      IoError(path + ": cannot rename the temporary file into place: " + std::strerror(errno));
+  ::unlink(tmp.c_str());
+  return s;
+}
+
 }  // namespace
 
 std::string temporary_name(const std::string& path, unsigned attempt) {
@@ -115,41 +164,39 @@ Status write_file_atomic(const std::string& path, const std::function<Status(std
     ::close(keep);  // an unlinked file vanishes with its last descriptor
     return s;
   }
-  std::string tmpl = path + ".tmp.XXXXXX";  // mkstemp's form of temporary_name
-  std::vector<char> name(tmpl.begin(), tmpl.end());
-  name.push_back('\0');
-  const int fd = ::mkstemp(name.data());
-  if (fd < 0) {
-    const int err = errno;
-    // The usual cause is a folder that is not there: say so, and what to do.
-    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  auto tmp = named_temporary(path, write);
+  if (!tmp.ok()) return tmp.status();
+  return rename_into_place(*tmp, path);
+}
+
+Status write_files_atomic(const std::vector<std::string>& paths,
+                          const std::function<Status(size_t, std::FILE*)>& write) {
+  // What would make a rename fail after others succeeded, checked before anything is written.
+  for (const std::string& path : paths) {
     std::error_code ec;
-    if (err == ENOENT && !folder.empty() && !std::filesystem::is_directory(folder, ec))
-      return IoError(path + ": the folder " + folder.string() +
-                     " does not exist (create it first, or write somewhere else)");
-    return IoError(path + ": cannot create a temporary file: " + std::strerror(err));
+    if (std::filesystem::is_directory(path, ec))
+      return IoError(path + ": is a folder; expected a file name to write");
   }
-  const std::string tmp(name.data());
-  std::FILE* f = ::fdopen(fd, "wb");
-  if (!f) {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return IoError(path + ": cannot open the temporary file: " + std::strerror(errno));
+  std::vector<std::string> temporaries;
+  auto discard = [&temporaries] {
+    for (const std::string& t : temporaries) ::unlink(t.c_str());
+  };
+  for (size_t i = 0; i < paths.size(); ++i) {
+    auto tmp = named_temporary(paths[i], [&](std::FILE* f) { return write(i, f); });
+    if (!tmp.ok()) {
+      discard();
+      return tmp.status();
+    }
+    temporaries.push_back(*tmp);
   }
-  std::setvbuf(f, nullptr, _IOFBF, 1 << 20);
-  Status s = write(f);
-  const Status done = finish(f, path);
-  if (s.ok()) s = done;
-  // mkstemp makes 0600 files; outputs are ordinary files.
-  if (s.ok()) {
-    const mode_t mask = ::umask(0);
-    ::umask(mask);
-    ::chmod(tmp.c_str(), 0666 & ~mask);
+  for (size_t i = 0; i < paths.size(); ++i) {
+    if (Status s = rename_into_place(temporaries[i], paths[i]); !s.ok()) {
+      temporaries.erase(temporaries.begin(), temporaries.begin() + static_cast<long>(i) + 1);
+      discard();
+      return s;
+    }
   }
-  if (s.ok() && std::rename(tmp.c_str(), path.c_str()) != 0)
-    s = IoError(path + ": cannot rename the temporary file into place: " + std::strerror(errno));
-  if (!s.ok()) ::unlink(tmp.c_str());
-  return s;
+  return Status::Ok();
 }
 
 Status check_not_same_file(const std::string& input, const std::string& output) {

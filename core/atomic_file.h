@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "rigcast/core/status.h"
 
@@ -15,6 +16,12 @@ namespace rigcast {
 // Calls write(FILE*) on a temporary file in the directory of `path`, then renames it to `path`.
 // On any failure (including write() returning an error) the temporary file is removed.
 Status write_file_atomic(const std::string& path, const std::function<Status(std::FILE*)>& write);
+
+// Several outputs that belong together (one per clip): each written by write(i, FILE*) to a
+// named temporary beside paths[i]; only when all are written are they renamed into place, so a
+// failure leaves every path as it was and no temporary behind.
+Status write_files_atomic(const std::vector<std::string>& paths,
+                          const std::function<Status(size_t, std::FILE*)>& write);
 
 // `text` written to `path` through write_file_atomic; an error names the path.
 Status write_text_atomic(const std::string& path, const std::string& text);

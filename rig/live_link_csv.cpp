@@ -190,23 +190,25 @@ Status ArkitCurves::Validate() const {
   return Status::Ok();
 }
 
+Status write_live_link_csv(const ArkitCurves& c, std::FILE* f, const std::string& path) {
+  if (Status s = c.Validate(); !s.ok()) return InvalidInput(path + ": " + s.message());
+  const auto& cols = live_link_columns();
+  for (int i = 0; i < kColumns; ++i) std::fprintf(f, i ? ",%s" : "%s", cols[i].c_str());
+  std::fputc('\n', f);
+  const std::vector<int>& shape = column_shapes();
+  for (Eigen::Index t = 0; t < c.weights.cols(); ++t) {
+    std::fprintf(f, "%s,%d", timecode(c.start_seconds + t / c.rate_hz, c.rate_hz).c_str(), kValues);
+    for (int i = 0; i < kShapes; ++i) std::fprintf(f, ",%.6f", c.weights(shape[i], t));
+    for (int i = 0; i < 3; ++i) std::fprintf(f, ",%.6f", c.head(i, t));
+    for (int i = 0; i < 6; ++i) std::fprintf(f, ",%.6f", c.eyes(i, t));
+    std::fputc('\n', f);
+  }
+  return std::ferror(f) ? IoError(path + ": write failed") : Status::Ok();
+}
+
 Status write_live_link_csv(const ArkitCurves& c, const std::string& path) {
   if (Status s = c.Validate(); !s.ok()) return InvalidInput(path + ": " + s.message());
-  return write_file_atomic(path, [&](std::FILE* f) -> Status {
-    const auto& cols = live_link_columns();
-    for (int i = 0; i < kColumns; ++i) std::fprintf(f, i ? ",%s" : "%s", cols[i].c_str());
-    std::fputc('\n', f);
-    const std::vector<int>& shape = column_shapes();
-    for (Eigen::Index t = 0; t < c.weights.cols(); ++t) {
-      std::fprintf(f, "%s,%d", timecode(c.start_seconds + t / c.rate_hz, c.rate_hz).c_str(),
-                   kValues);
-      for (int i = 0; i < kShapes; ++i) std::fprintf(f, ",%.6f", c.weights(shape[i], t));
-      for (int i = 0; i < 3; ++i) std::fprintf(f, ",%.6f", c.head(i, t));
-      for (int i = 0; i < 6; ++i) std::fprintf(f, ",%.6f", c.eyes(i, t));
-      std::fputc('\n', f);
-    }
-    return std::ferror(f) ? IoError(path + ": write failed") : Status::Ok();
-  });
+  return write_file_atomic(path, [&](std::FILE* f) { return write_live_link_csv(c, f, path); });
 }
 
 Expected<ArkitCurves> read_live_link_csv(const std::string& path, double rate_hz) {

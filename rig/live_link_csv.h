@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
@@ -34,6 +35,8 @@ struct ArkitCurves {
 
 // Writes `curves` as a Live Link Face CSV (atomically); weights with 6 decimals.
 Status write_live_link_csv(const ArkitCurves& curves, const std::string& path);
+// The same into an open file (one of several written together); `path` names it in errors.
+Status write_live_link_csv(const ArkitCurves& curves, std::FILE* f, const std::string& path);
 
 // Reads a Live Link Face CSV. The header must be the 63 columns in order (else an error naming
 // the first column that differs). Frames are placed by their timecodes: the rate is

@@ -177,6 +177,27 @@ TEST(Cli, WhatACommandWroteGoesToStderrAndStdoutHoldsOnlyWhatWasAsked) {
   EXPECT_EQ(nlohmann::json::parse(test::slurp(d + "/stdout"))["frames"], 200);
 }
 
+TEST(Cli, TwoClipsAsCsvAreWrittenBothOrNeither) {
+  // One Live Link CSV per clip: when the second cannot be written, the first is not left alone.
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples/";
+  const std::string cmd = "'" + std::string(RIGCAST_EXE) + "' retarget --character " + s +
+                          "characters/rocketbox_male_08.glb --map " + s +
+                          "characters/rocketbox_male_08.map.json --markers " + s +
+                          "animface_cheeks.c3d --markers " + s + "animface_eyebrows.c3d --out '" +
+                          dir.file("line.csv") + "' 2>'" + dir.file("err") + "'";
+  std::filesystem::create_directories(dir.file("line_animface_eyebrows.csv"));
+  EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2);
+  EXPECT_NE(test::slurp(dir.file("err")).find("line_animface_eyebrows.csv: is a folder"),
+            std::string::npos)
+      << test::slurp(dir.file("err"));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("line_animface_cheeks.csv")));
+  std::filesystem::remove(dir.file("line_animface_eyebrows.csv"));
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << test::slurp(dir.file("err"));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("line_animface_cheeks.csv")));
+  EXPECT_TRUE(std::filesystem::exists(dir.file("line_animface_eyebrows.csv")));
+}
+
 TEST(Cli, VersionAndHelp) {
   test::TempDir dir;
   auto [rc, out] = run("--version", dir);

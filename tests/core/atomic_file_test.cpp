@@ -51,5 +51,41 @@ TEST(WriteFileAtomic, AFailedWriteLeavesTheOldFileAndNothingElse) {
   EXPECT_EQ(files, 1);
 }
 
+TEST(WriteFilesAtomic, AllOrNone) {
+  test::TempDir dir;
+  const std::vector<std::string> out = {dir.file("a.csv"), dir.file("b.csv"), dir.file("c.csv")};
+  ASSERT_TRUE(write_text_atomic(out[0], "old a").ok());
+  auto files = [&dir] {
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir.path()))
+      names.insert(e.path().filename().string());
+    return names;
+  };
+  // The third writer fails: the first two are not written either, a.csv keeps its old bytes.
+  Status s = write_files_atomic(out, [](size_t i, std::FILE* f) {
+    std::fprintf(f, "new %zu", i);
+    return i == 2 ? InvalidInput("the writer gave up") : Status::Ok();
+  });
+  EXPECT_FALSE(s.ok());
+  EXPECT_EQ(files(), std::set<std::string>{"a.csv"});
+  EXPECT_EQ(test::slurp(out[0]), "old a");
+  // A path that is a folder (a rename onto it would fail after the others): refused first.
+  fs::create_directories(out[2]);
+  s = write_files_atomic(out, [](size_t i, std::FILE* f) {
+    std::fprintf(f, "new %zu", i);
+    return Status::Ok();
+  });
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("c.csv: is a folder"), std::string::npos) << s.message();
+  EXPECT_EQ(files(), (std::set<std::string>{"a.csv", "c.csv"}));
+  EXPECT_EQ(test::slurp(out[0]), "old a");
+  fs::remove(out[2]);
+  ASSERT_TRUE(write_files_atomic(out, [](size_t i, std::FILE* f) {
+                std::fprintf(f, "new %zu", i);
+                return Status::Ok();
+              }).ok());
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(test::slurp(out[i]), "new " + std::to_string(i));
+}
+
 }  // namespace
 }  // namespace rigcast
