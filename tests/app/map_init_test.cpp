@@ -1,5 +1,6 @@
 // map init's stabilisation by default: on the bundled speech take and character it records the
-// forehead markers; "none" records nothing; given names are kept as given.
+// forehead markers; "none" records nothing; given names are kept as given. The bundled map is
+// what its command makes.
 #include "rigcast/app/map_init.h"
 
 #include <gtest/gtest.h>
@@ -15,14 +16,39 @@ MapInitOptions bundled(const test::TempDir& dir) {
   MapInitOptions o;
   o.markers = s + "animface_cheeks.c3d";
   o.character = s + "characters/rocketbox_male_08.glb";
-  o.landmarks = {{"ForeHead_M", 3423},
-                 {"Chin", 3441},
-                 {"Mouth_Lend", 3874},
-                 {"Mouth_Rend", 3406},
-                 {"NoseHead", 3418}};
+  o.landmarks = {{"ForeHead_M", 3423},  {"Chin", 3441},     {"Mouth_Lend", 3874},
+                 {"Mouth_Rend", 3406},  {"NoseHead", 3418}, {"Leye_Outside", 3900},
+                 {"Reye_Outside", 3345}};
   o.drop = "Leye_.*|Reye_.*";
   o.out = dir.file("map.json");
   return o;
+}
+
+TEST(MapInit, TheBundledMapIsWhatItsCommandMakes) {
+  // The bundled map's comment (and the README's example) names its map init command: the
+  // markers must be exactly what that command places, the eye corners placing the brows and
+  // left out themselves.
+  test::TempDir dir;
+  MapInitOptions o = bundled(dir);
+  o.stabilize = {"ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"};
+  ASSERT_TRUE(map_init(o, nullptr).ok());
+  auto made = load_correspondence_map(o.out);
+  auto shipped = load_correspondence_map(std::string(RIGCAST_SOURCE_DIR) +
+                                         "/samples/characters/rocketbox_male_08.map.json");
+  ASSERT_TRUE(made.ok() && shipped.ok());
+  ASSERT_EQ(made->markers.size(), 33u);
+  ASSERT_EQ(shipped->markers.size(), made->markers.size());
+  for (size_t i = 0; i < made->markers.size(); ++i) {
+    const MarkerCorrespondence &a = made->markers[i], &b = shipped->markers[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.vertex, b.vertex) << a.name;
+    EXPECT_EQ(a.triangle, b.triangle) << a.name;
+    EXPECT_LT((a.barycentric - b.barycentric).cwiseAbs().maxCoeff(), 1e-12) << a.name;
+  }
+  const std::string text = test::slurp(std::string(RIGCAST_SOURCE_DIR) +
+                                       "/samples/characters/rocketbox_male_08.map.json");
+  EXPECT_NE(text.find("--landmark Leye_Outside=3900 --landmark Reye_Outside=3345"),
+            std::string::npos);
 }
 
 TEST(MapInit, ChoosesTheRigidUpperFaceMarkersByDefault) {

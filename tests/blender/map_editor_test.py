@@ -268,7 +268,8 @@ with u.TempDir() as tmp:
     u.check(not os.path.exists(target + ".tmp"), "failed save left %s.tmp" % target)
 
     # Fit from landmarks: the five landmark vertices assigned by hand, every other marker placed
-    # as `rigcast map init` places it (the bundled map was made by that command).
+    # as `rigcast map init` places it with the same landmarks (the bundled map adds the outer eye
+    # corners, markers the editor's list leaves out).
     r = bpy.ops.rigcast.map_new(neutral_take=take, frame=0, drop="Leye_.*|Reye_.*",
                                 mesh_object=obj.name)
     u.check("FINISHED" in r, "map_new: %s" % r)
@@ -284,9 +285,15 @@ with u.TempDir() as tmp:
     for n, v in landmarks.items():
         u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker=n, vertex=v), "assign " + n)
     u.check("FINISHED" in bpy.ops.rigcast.map_fit(), "map_fit")
+    init = os.path.join(tmp, "init.map.json")
+    u.rigcast(a, "map", "init", "--markers", take, "--character", character, "--stabilize",
+              ",".join(sample["stabilize"]), "--drop", "Leye_.*|Reye_.*", "--out", init,
+              *[x for n, v in landmarks.items() for x in ("--landmark", "%s=%d" % (n, v))])
+    with open(init) as f:
+        reference = json.load(f)
     u.check(s.mesh_object == obj, "the fit lost the mesh object")
     fitted = {m.name: m for m in s.markers}
-    u.check(sorted(fitted) == sorted(m["name"] for m in sample["markers"]),
+    u.check(sorted(fitted) == sorted(m["name"] for m in reference["markers"]),
             "fitted markers: %s" % sorted(fitted))
     def point(vertex, triangle, bary):
         # On the surface, in Blender's mesh coordinates (the file's vertex order, checked above;
@@ -298,7 +305,7 @@ with u.TempDir() as tmp:
                    obj.data.vertices[corners[0]].co * 0)
 
     worst = 0.0
-    for m in sample["markers"]:
+    for m in reference["markers"]:
         f = fitted[m["name"]]
         mine = point(f.vertex, f.triangle, json.loads(f.barycentric or "[]"))
         theirs = point(m.get("vertex", -1), m.get("triangle", -1), m.get("barycentric", []))
@@ -308,7 +315,7 @@ with u.TempDir() as tmp:
     u.check("FINISHED" in bpy.ops.rigcast.assign_vertex(marker="Chin_L1", vertex=7), "correct")
     u.check(fitted["Chin_L1"].vertex == 7, "correction not kept")
     print("map_editor_test: fit from 5 landmarks matches map init on all %d markers (%.2g m)"
-          % (len(sample["markers"]), worst))
+          % (len(reference["markers"]), worst))
 
     # The imported take (from the first part) placed on the face through the map.
     import rigcast_blender.map_editor as me
