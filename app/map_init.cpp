@@ -13,6 +13,7 @@
 #include "rigcast/retarget/similarity_fit.h"
 #include "rigcast/retarget/surface_points.h"
 #include "rigcast/rig/character_io.h"
+#include "rigcast/take/neutral_frame.h"
 #include "rigcast/take/stable_markers.h"
 #include "rigcast/take/take_io.h"
 
@@ -182,6 +183,28 @@ Status write_map_outputs(const MapInitOptions& o, const Character& character,
   return Status::Ok();
 }
 
+// A neutral frame that holds an expression reads it into every other frame (the bundled speech
+// take's frame 0 has the right mouth corner 3.2 mm up); say when another is clearly nearer the
+// take's median pose.
+void note_neutral_frame(const MarkerTake& take, const std::string& file, int frame,
+                        std::vector<std::string>* log) {
+  auto n = neutral_frame(take, file, frame);
+  if (!log || !n.ok() || n->frame == frame) return;
+  if (n->asked_distance_mm >= 0 &&
+      (n->asked_distance_mm < 1.5 * n->distance_mm || n->asked_distance_mm - n->distance_mm < 0.3))
+    return;
+  char asked[48] = "which lacks markers";
+  if (n->asked_distance_mm >= 0)
+    std::snprintf(asked, sizeof asked, "%.2f mm", n->asked_distance_mm);
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "note: frame %d is nearer the take's median pose (%.2f mm RMS, head motion "
+                "aside) than neutral frame %d (%s); if the take is mostly at rest, option "
+                "'frame' %d makes it the neutral one",
+                n->frame, n->distance_mm, frame, asked, n->frame);
+  log->push_back(buf);
+}
+
 }  // namespace
 
 Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
@@ -196,6 +219,8 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     return InvalidInput(o.markers + ": option 'frame': expected 0.." +
                         std::to_string(take->frame_count() - 1) + ", found " +
                         std::to_string(o.frame));
+  const int frame = o.frame;
+  note_neutral_frame(*take, o.markers, frame, log);
   auto character = load_character(o.character, o.neutral);
   if (!character.ok()) return character.status();
   CorrespondenceMap map;
@@ -210,8 +235,8 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     if (it == take->names.end())
       return InvalidInput(o.markers + ": marker '" + name + "': expected in the take, not found");
     const int m = static_cast<int>(it - take->names.begin());
-    if (!take->valid(m, o.frame))
-      return InvalidInput(o.markers + ": marker '" + name + "' frame " + std::to_string(o.frame) +
+    if (!take->valid(m, frame))
+      return InvalidInput(o.markers + ": marker '" + name + "' frame " + std::to_string(frame) +
                           ": expected a valid position, found a gap");
     return m;
   };
@@ -224,7 +249,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
       return InvalidInput("option 'landmark' " + o.landmarks[i].first + "=" + std::to_string(v) +
                           ": expected a vertex below " + std::to_string(mesh.neutral.cols()) +
                           " (mesh '" + mesh.name + "')");
-    src.col(i) = take->positions.block<3, 1>(3 * *m, o.frame);
+    src.col(i) = take->positions.block<3, 1>(3 * *m, frame);
     dst.col(i) = mesh.neutral.col(v);
   }
   auto fit = similarity_fit(src, dst);
@@ -250,7 +275,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   for (int m = 0; m < take->marker_count(); ++m) {
     const std::string& name = take->names[m];
     if (!o.drop.empty() && std::regex_match(name, drop)) continue;
-    if (!take->valid(m, o.frame)) {
+    if (!take->valid(m, frame)) {
       if (log)
         log->push_back("warning: marker '" + name +
                        "' has no position in the neutral frame; left out");
@@ -264,8 +289,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
       c.vertex = lm->second;
     } else {
       const Eigen::Vector3d similar =
-          fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, o.frame) +
-          fit->translation;
+          fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, frame) + fit->translation;
       Eigen::Matrix3Xd x = similar;
       Eigen::Matrix3Xd corrected(3, 1);
       rbf_apply(*correction, x, corrected);
@@ -298,7 +322,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   auto rel = std::filesystem::relative(std::filesystem::absolute(o.markers), map_dir, ec);
   map.neutral_take =
       ec || rel.empty() ? std::filesystem::absolute(o.markers).string() : rel.string();
-  map.neutral_frame = o.frame;
+  map.neutral_frame = frame;
   const bool no_stabilize = o.stabilize.size() == 1 && o.stabilize[0] == "none";
   if (!no_stabilize) map.stabilize = o.stabilize;
   // A ridge for targets that overlap at the markers (scaled with the rig, blendshape_solve.h):

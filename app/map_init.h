@@ -15,7 +15,7 @@ namespace rigcast {
 
 struct MapInitOptions {
   std::string markers;  // neutral take
-  int frame = 0;
+  int frame = 0;        // its neutral frame (a note names a clearly more neutral one)
   std::string character;
   std::string neutral;  // OBJ-folder characters: the neutral shape
   std::string mesh;     // empty = the mesh with the most morph targets

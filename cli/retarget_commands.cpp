@@ -101,7 +101,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   auto mi = std::make_shared<std::pair<std::vector<std::string>, MapInitOptions>>();
   cmd = map->add_subcommand("init", "A first map from >= 3 landmarks (similarity fit + snap)");
   cmd->add_option("--markers", mi->second.markers, "Neutral marker take")->required();
-  cmd->add_option("--frame", mi->second.frame, "Neutral frame (0-based, default 0)")
+  cmd->add_option("--frame", mi->second.frame,
+                  "Neutral frame (0-based, default 0; a note names a more neutral one)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--character", mi->second.character, "Character file or OBJ folder")->required();
   cmd->add_option("--neutral", mi->second.neutral, "OBJ folder: the neutral shape's file name");

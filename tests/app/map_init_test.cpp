@@ -31,6 +31,7 @@ TEST(MapInit, TheBundledMapIsWhatItsCommandMakes) {
   test::TempDir dir;
   MapInitOptions o = bundled(dir);
   o.stabilize = {"ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"};
+  o.frame = 942;
   ASSERT_TRUE(map_init(o, nullptr).ok());
   auto made = load_correspondence_map(o.out);
   auto shipped = load_correspondence_map(std::string(RIGCAST_SOURCE_DIR) +
@@ -49,6 +50,14 @@ TEST(MapInit, TheBundledMapIsWhatItsCommandMakes) {
                                        "/samples/characters/rocketbox_male_08.map.json");
   EXPECT_NE(text.find("--landmark Leye_Outside=3900 --landmark Reye_Outside=3345"),
             std::string::npos);
+  EXPECT_NE(text.find("--frame 942"), std::string::npos);
+  // And frame 942 is the one map init's note points to from frame 0.
+  std::vector<std::string> log;
+  o.frame = 0;
+  ASSERT_TRUE(map_init(o, &log).ok());
+  bool noted = false;
+  for (const auto& l : log) noted = noted || l.rfind("note: frame 942 is nearer", 0) == 0;
+  EXPECT_TRUE(noted);
 }
 
 TEST(MapInit, ChoosesTheRigidUpperFaceMarkersByDefault) {

@@ -74,8 +74,9 @@ with u.TempDir() as tmp:
     u.check((os.path.normpath(s.neutral_take), s.neutral_frame) == (os.path.normpath(take), 5),
             "neutral %s frame %d" % (s.neutral_take, s.neutral_frame))
 
-    # (1) The editor: new map from the neutral take, mesh picked, vertices by index.
-    r = bpy.ops.rigcast.map_new(neutral_take=take, frame=0, drop="Leye_.*|Reye_.*",
+    # (1) The editor: new map from the neutral take and frame, mesh picked, vertices by index.
+    r = bpy.ops.rigcast.map_new(neutral_take=take, frame=sample["neutral"]["frame"],
+                                drop="Leye_.*|Reye_.*",
                                 mesh_object=obj.name)
     u.check("FINISHED" in r, "map_new: %s" % r)
     s = bpy.context.scene.rigcast

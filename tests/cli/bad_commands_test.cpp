@@ -62,13 +62,17 @@ class BadCommands : public ::testing::Test {
       const RunResult r = rigcast(args, d);
       ASSERT_EQ(r.exit_code, 0) << args << "\n" << r.err;
     };
-    ok("convert '" + src("samples/animface_cheeks.c3d") + "' take.c3d --frames 0:40");
+    // 40 frames around the bundled map's neutral frame, which becomes frame 12 of the cut.
+    auto map = nlohmann::json::parse(slurp(src("samples/characters/rocketbox_male_08.map.json")));
+    const int neutral = map["neutral"]["frame"].get<int>(), first = std::max(0, neutral - 12);
+    ok("convert '" + src("samples/animface_cheeks.c3d") + "' take.c3d --frames " +
+       std::to_string(first) + ":" + std::to_string(first + 40));
     ok("pca fit --speaker a=take.c3d --out basis.json");
     ok("pca project --basis basis.json --markers take.c3d --k 6 --speaker a --out p.f32");
     ok("convert take.c3d take.trc");
     ok("pca fit --speaker b=take.c3d --drop 'Chin.*' --out other_basis.json");
-    auto map = nlohmann::json::parse(slurp(src("samples/characters/rocketbox_male_08.map.json")));
     map["neutral"]["take"] = d + "/take.c3d";
+    map["neutral"]["frame"] = neutral - first;
     write(d + "/map.json", map.dump(1));
     fs::copy_file(src("samples/characters/rocketbox_male_08.glb"), d + "/char.glb");
   }
