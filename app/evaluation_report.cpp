@@ -180,8 +180,13 @@ std::string fig3_svg(const Tables& t) {
   chart.title = "Fig. 3: PCA reconstruction error (RMSE) for the " +
                 std::to_string(t.conditions.size()) + " conditions and varying k";
   chart.x_label = "k (kept dimensions)";
-  chart.y_label = "RMSE (mm)";
+  chart.y_label = "RMSE (mm, log scale)";
   chart.markers = true;
+  // The small errors at large k are what the choice of k rests on: a log axis shows them.
+  chart.log_y = true;
+  chart.legend_note =
+      "labels: target speaker.speakers of the basis (cheeks.cheeks+eyebrows: target cheeks, a "
+      "basis from both)";
   for (const Condition& c : t.conditions) {
     ChartSeries s;
     s.name = c.label;

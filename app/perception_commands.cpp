@@ -137,12 +137,13 @@ Status perception_plan_dir(const PerceptionPlanOptions& o, std::vector<std::stri
                         ": holds an evaluation (bins.csv); choose another option 'out'");
   auto conditions = read_evaluation_conditions(o.eval_dir);
   if (!conditions.ok()) return conditions.status();
-  std::vector<std::string> warnings;
-  auto plan = perception_plan(*conditions, o.plan, &warnings);
+  std::vector<std::string> warnings, notes;
+  auto plan = perception_plan(*conditions, o.plan, &warnings, &notes);
   if (!plan.ok()) return plan.status();
   RIGCAST_RETURN_IF_ERROR(write_perception_plan(*plan, o.out_dir));
   if (log) {
     for (const auto& w : warnings) log->push_back("warning: " + w);
+    for (const auto& n : notes) log->push_back("note: " + n);
     int votes = 0;
     for (const auto& c : plan->comparisons) votes += c.views;
     log->push_back(o.out_dir + ": " + std::to_string(plan->conditions.size()) + " conditions x " +
@@ -390,7 +391,10 @@ Status perception_analyze(const PerceptionAnalyzeOptions& o, std::vector<std::st
     log->push_back(o.votes + ": " + std::to_string(a->votes) + " votes, " +
                    std::to_string(a->bins) + " bins, " + std::to_string(a->pairs.size()) +
                    " bin pairs: " + std::to_string(sig) + " significant, " + std::to_string(sigb) +
-                   " after Bonferroni");
+                   " after Bonferroni" +
+                   (a->simulated_votes ? " (" + std::to_string(a->simulated_votes) +
+                                             " of the votes are simulated, not from viewers)"
+                                       : std::string()));
     log->push_back("chosen k = " + std::to_string(a->choice.k) + " (bin " +
                    std::to_string(a->choice.bin) + "): " + a->choice.reason);
     if (o.plan_dir.empty() && a->choice.bin > 1)

@@ -1,6 +1,8 @@
 #include "rigcast/app/take_summary.h"
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 
 namespace rigcast {
@@ -30,6 +32,29 @@ nlohmann::json take_summary_json(const MarkerTake& take, const std::string& file
   return j;
 }
 
+// What a metadata field means, for the text summary (" (...)"; "" for fields that say it).
+std::string meaning(const std::string& key, const std::string& value) {
+  if (key == "point_scale") {
+    char* end = nullptr;
+    const double scale = std::strtod(value.c_str(), &end);
+    if (end == value.c_str()) return "";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " (C3D POINT:SCALE: %s, %g file units per stored unit)",
+                  scale < 0 ? "negative, so coordinates are stored as floats"
+                            : "positive, so coordinates are stored as scaled integers",
+                  std::abs(scale));
+    return buf;
+  }
+  if (key == "processor") return " (the C3D writer's number format and byte order)";
+  if (key == "storage") return " (how the file stores coordinates: float or scaled integers)";
+  if (key == "manufacturer") return " (the C3D MANUFACTURER:COMPANY that wrote the file)";
+  if (key == "software") return " (the software that wrote the file)";
+  if (key == "take_name") return " (the take's name in the file)";
+  if (key == "motive_format_version") return " (OptiTrack Motive's CSV format version)";
+  if (key == "pca_k") return " (the PCA components this take was reconstructed from)";
+  return "";
+}
+
 std::string take_summary_text(const MarkerTake& take, const std::string& file) {
   char buf[512];
   std::string out;
@@ -48,17 +73,18 @@ std::string take_summary_text(const MarkerTake& take, const std::string& file) {
   const std::string from = source == "assumed"  ? "assumed: the file declares no units"
                            : source == "option" ? "option: " + units
                                                 : "file: " + (units.empty() ? "mm" : units);
-  std::snprintf(buf, sizeof buf,
-                "  markers %d, frames %d (first %lld), rate %s, duration %.3f s\n"
-                "  units mm (%s), missing %lld marker-frames (%.2f %%)\n",
-                take.marker_count(), take.frame_count(), static_cast<long long>(take.first_frame),
-                rate.c_str(), take.rate_hz > 0 ? take.frame_count() / take.rate_hz : 0.0,
-                from.c_str(), static_cast<long long>(take.missing_count()),
-                samples > 0 ? 100.0 * take.missing_count() / samples : 0.0);
+  std::snprintf(
+      buf, sizeof buf,
+      "  markers %d, frames %d (the file numbers the first %lld), rate %s, duration %.3f s\n"
+      "  units mm (%s), missing %lld marker-frames (%.2f %%)\n",
+      take.marker_count(), take.frame_count(), static_cast<long long>(take.first_frame),
+      rate.c_str(), take.rate_hz > 0 ? take.frame_count() / take.rate_hz : 0.0, from.c_str(),
+      static_cast<long long>(take.missing_count()),
+      samples > 0 ? 100.0 * take.missing_count() / samples : 0.0);
   out += buf;
   for (const auto& [k, v] : take.metadata)
     if (k != "source_format" && k != "original_units" && k != "units_source")
-      out += "  " + k + ": " + v + "\n";
+      out += "  " + k + ": " + v + meaning(k, v) + "\n";
   out += "  names:";
   for (const auto& n : take.names) out += " " + n;
   out += "\n";

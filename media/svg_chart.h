@@ -13,16 +13,22 @@ struct ChartSeries {
   std::vector<double> y;
 };
 
+// Legends sit right of the plot, never over it; `legend_note` (optional) is a line under the
+// title that says what the legend's labels mean.
 struct LineChart {
-  std::string title, x_label, y_label;
+  std::string title, x_label, y_label, legend_note;
   std::vector<ChartSeries> series;
   bool markers = true;  // draw a dot at every point
+  // A logarithmic y axis (decades, with 2 and 5 between; at most 4 decades below the largest
+  // value, smaller ones drawn on the floor), for curves that span orders of magnitude; values
+  // <= 0 are left out.
+  bool log_y = false;
   int width = 900, height = 520;
 };
 
 // One bar group per category, one bar per series within it (values[s][c]).
 struct BarChart {
-  std::string title, x_label, y_label;
+  std::string title, x_label, y_label, legend_note;
   std::vector<std::string> categories;
   std::vector<std::string> series_names;
   std::vector<std::vector<double>> values;

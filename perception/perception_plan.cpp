@@ -126,7 +126,8 @@ Status check_plan_sizes(const PlanOptions& o, int64_t condition_count) {
 }
 
 Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& conditions,
-                                         const PlanOptions& o, std::vector<std::string>* warnings) {
+                                         const PlanOptions& o, std::vector<std::string>* warnings,
+                                         std::vector<std::string>* notes) {
   if (conditions.empty()) return InvalidInput("perception plan: no conditions");
   RIGCAST_RETURN_IF_ERROR(check_plan_sizes(o, static_cast<int64_t>(conditions.size())));
   const int64_t cell_bins = static_cast<int64_t>(conditions.size()) * o.sentences *
@@ -187,10 +188,14 @@ Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& condi
                           " bins: comparisons are seen by " + std::to_string(p / b_count) + " or " +
                           std::to_string(p / b_count + 1) +
                           " subjects (a multiple of the bins gives equal views)");
-    if (cells < b_count)
-      warnings->push_back(std::to_string(cells) + " trials per subject cannot cover all " +
-                          std::to_string(b_count) + " bins");
   }
+  if (notes && cells < b_count)
+    notes->push_back("each subject rates " + std::to_string(cells) +
+                     " trials (every condition and sentence " +
+                     "once, each in one bin), so no subject sees all " + std::to_string(b_count) +
+                     " bins; the " + std::to_string(p) + " subjects together see each comparison " +
+                     std::to_string(p / b_count) +
+                     (p % b_count ? " or " + std::to_string(p / b_count + 1) : "") + " times");
   return plan;
 }
 

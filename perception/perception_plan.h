@@ -78,10 +78,13 @@ inline constexpr int64_t kMaxPlanTrials = 100000000;
 Status check_plan_sizes(const PlanOptions& options, int64_t condition_count);
 
 // The plan (sizes checked as check_plan_sizes); *warnings (optional) says when P does not allow
-// equal views or full bin coverage.
+// equal views; *notes (optional) when a subject's trials are fewer than the bins (by design:
+// every subject rates each condition and sentence once, so a small plan shows each subject only
+// some bins, and the subjects together cover them all).
 Expected<PerceptionPlan> perception_plan(const std::vector<PlanCondition>& conditions,
                                          const PlanOptions& options,
-                                         std::vector<std::string>* warnings = nullptr);
+                                         std::vector<std::string>* warnings = nullptr,
+                                         std::vector<std::string>* notes = nullptr);
 
 // Writes plan.json, key.csv and subject_NN.csv into `dir` (created if missing).
 Status write_perception_plan(const PerceptionPlan& plan, const std::string& dir);

@@ -73,6 +73,7 @@ Expected<std::vector<Vote>> parse_votes(std::string_view text, const std::string
       return InvalidInput(t->where(r) + "answer: expected same or different, found '" +
                           a.substr(0, 40) + "'");
     v.different = a == "different";
+    if (const int src = t->column("source"); src >= 0) v.simulated = row[src] == "simulated";
     votes.push_back(std::move(v));
   }
   if (votes.empty()) return InvalidInput(source + ": expected at least one vote after the header");
@@ -93,11 +94,16 @@ Expected<std::vector<Vote>> read_votes(const std::string& path) {
 }
 
 std::string votes_csv(const std::vector<Vote>& votes) {
-  std::string s = "subject,sentence,target,method,bin,k,original_side,answer\n";
-  for (const Vote& v : votes)
+  const bool source =
+      std::any_of(votes.begin(), votes.end(), [](const Vote& v) { return v.simulated; });
+  std::string s = "subject,sentence,target,method,bin,k,original_side,answer";
+  s += source ? ",source\n" : "\n";
+  for (const Vote& v : votes) {
     s += v.subject + "," + std::to_string(v.sentence) + "," + v.target + "," + v.method + "," +
          std::to_string(v.bin) + "," + std::to_string(v.k) + "," +
-         (v.original_left ? "left" : "right") + "," + (v.different ? "different" : "same") + "\n";
+         (v.original_left ? "left" : "right") + "," + (v.different ? "different" : "same");
+    s += source ? (v.simulated ? ",simulated\n" : ",viewer\n") : "\n";
+  }
   return s;
 }
 
@@ -108,6 +114,8 @@ Expected<VoteAnalysis> vote_analysis(const std::vector<Vote>& votes, const VoteA
     return InvalidInput("option 'alpha': expected a number in (0, 1)");
   VoteAnalysis a;
   a.votes = static_cast<int>(votes.size());
+  a.simulated_votes = static_cast<int>(
+      std::count_if(votes.begin(), votes.end(), [](const Vote& v) { return v.simulated; }));
   a.alpha = o.alpha;
   a.test = o.test;
   for (const Vote& v : votes) a.bins = std::max(a.bins, v.bin);
@@ -258,6 +266,9 @@ std::string fig5_svg(const VoteAnalysis& a) {
     for (int b = 1; b <= a.bins; ++b) c->categories.push_back(std::to_string(b));
   }
   top.series_names = {"all votes"};
+  bottom.legend_note =
+      "methods: self = a basis from the target alone, all = from all speakers, heldout = from "
+      "all but the target";
   top.values.emplace_back();
   for (const auto& b : a.per_bin) top.values[0].push_back(b.percent_different);
   for (const auto& bm : a.per_bin_method) {
@@ -334,6 +345,15 @@ std::string report_html(const VoteAnalysis& a, const std::string& fig5, const st
       "th{background:#f0f0f0}\ntable.t2 td{text-align:center;padding:0.1em 0.35em}\n"
       "svg{max-width:100%;height:auto;display:block;margin:0.5em 0}\n</style>\n</head>\n<body>\n"
       "<h1>Perceptual test: votes and choice of k</h1>\n";
+  if (a.simulated_votes > 0)
+    h += "<p style=\"background:#fff3cd;border:1px solid #e0c060;padding:0.5em\"><b>" +
+         std::string(a.simulated_votes == a.votes ? "These votes are simulated"
+                                                  : "Some of these votes are simulated") +
+         "</b>: " + std::to_string(a.simulated_votes) + " of the " + std::to_string(a.votes) +
+         " were made by <code>rigcast perception simulate</code> (viewers modelled as noticing "
+         "a difference more often the larger the reconstruction error), not given by people "
+         "who watched the videos. The analysis below shows the method at work; its numbers "
+         "and the chosen k are not a finding about perception.</p>\n";
   h += "<p>" + std::to_string(a.votes) + " votes from " + xml_escape(source) + ", " +
        std::to_string(a.bins) + " bins. Paired Wilcoxon signed-rank tests (zero method " +
        zero_method_name(a.test.zero_method) + ", mode " + wilcoxon_mode_name(a.test.mode) +

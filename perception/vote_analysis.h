@@ -2,7 +2,8 @@
 // Fig. 5 and Table 2) and the paper's choice of k.
 //
 // Votes CSV: header `subject,sentence,target,method,bin,k,original_side,answer` (any column
-// order, extra columns ignored), answer same|different, original_side left|right.
+// order, extra columns ignored), answer same|different, original_side left|right; an optional
+// `source` column says `simulated` for votes `perception simulate` made (else: viewers).
 //
 // Bin pairs: for bins a < b, the paired Wilcoxon signed-rank test (wilcoxon.h) between the
 // numbers of "different" votes of a and of b in each (target, method, sentence) cell that has
@@ -36,12 +37,14 @@ struct Vote {
   int bin = 0, k = 0;
   bool original_left = true;
   bool different = false;
+  bool simulated = false;  // made by perception simulate, not given by a viewer
 };
 
 // Parses a votes CSV; errors name source, line and field. At least one vote.
 Expected<std::vector<Vote>> parse_votes(std::string_view text, const std::string& source);
 Expected<std::vector<Vote>> read_votes(const std::string& path);
-// The CSV text of votes (the header above, in that order).
+// The CSV text of votes (the header above, in that order; with a `source` column when any vote
+// is simulated).
 std::string votes_csv(const std::vector<Vote>& votes);
 
 struct BinVotes {
@@ -68,6 +71,7 @@ struct KChoice {
 struct VoteAnalysis {
   int bins = 0;  // B = the largest bin voted on
   int votes = 0;
+  int simulated_votes = 0;  // of them, made by perception simulate
   double alpha = 0.05, alpha_bonferroni = 0.05;
   WilcoxonOptions test;
   std::vector<BinVotes> per_bin;         // bins 1..B

@@ -46,6 +46,7 @@ Expected<std::vector<Vote>> simulated_votes(const PerceptionPlan& plan,
       v.k = c.k;
       v.original_left = c.original_left;
       v.different = rng.uniform() < p;
+      v.simulated = true;
       votes.push_back(std::move(v));
     }
   }

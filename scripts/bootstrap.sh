@@ -49,7 +49,9 @@ if [ "$mode" = demo ]; then
   echo "== building rigcast (build/)"
   cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=OFF ${RIGCAST_CMAKE_ARGS:-} \
     >/dev/null
-  cmake --build build -j"$jobs"
+  # Only what the demo runs: the executable and the add-on zip (the tests and benchmarks are the
+  # test command's).
+  cmake --build build -j"$jobs" --target rigcast rigcast_blender_zip
   bash samples/demo.sh build/cli/rigcast out/demo
   exit 0
 fi

@@ -305,9 +305,12 @@ TEST(EvaluationReport, SvgsAreWellFormedAndLabelled) {
     EXPECT_NE(svg->find("</svg>"), std::string::npos);
     std::string why;
     EXPECT_TRUE(well_formed(*svg, &why)) << why;
-    EXPECT_NE(svg->find("RMSE (mm)"), std::string::npos);
+    EXPECT_NE(svg->find("RMSE (mm"), std::string::npos);
   }
   EXPECT_NE(fig3.find("k (kept dimensions)"), std::string::npos);
+  // Fig. 3 on a log axis (the small errors at large k legible) and its labels explained.
+  EXPECT_NE(fig3.find("RMSE (mm, log scale)"), std::string::npos);
+  EXPECT_NE(fig3.find("labels: target speaker.speakers of the basis"), std::string::npos);
   const auto labels = condition_labels(ev);
   ASSERT_EQ(labels.size(), 9u);
   EXPECT_NE(std::find(labels.begin(), labels.end(), "nke.dsc+mpu"), labels.end());

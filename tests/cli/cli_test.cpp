@@ -198,6 +198,27 @@ TEST(Cli, TwoClipsAsCsvAreWrittenBothOrNeither) {
   EXPECT_TRUE(std::filesystem::exists(dir.file("line_animface_eyebrows.csv")));
 }
 
+TEST(Cli, InfoSaysWhatEachFieldMeans) {
+  test::TempDir dir;
+  const auto [code, text] =
+      run("info " + std::string(RIGCAST_SOURCE_DIR) + "/samples/animface_cheeks.c3d", dir);
+  ASSERT_EQ(code, 0) << text;
+  for (const char* said :
+       {"frames 1499 (the file numbers the first 1)", "units mm (file: mm)",
+        "point_scale: -1.000000 (C3D POINT:SCALE: negative, so coordinates are stored as floats, "
+        "1 file units per stored unit)",
+        "processor: intel (the C3D writer's number format and byte order)",
+        "storage: float (how the file stores coordinates"})
+    EXPECT_NE(text.find(said), std::string::npos) << said << "\n" << text;
+  // Every metadata line says what it is.
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("  ", 0) == 0 && line.find(": ") != std::string::npos &&
+        line.rfind("  names:", 0) != 0 && line.rfind("  markers", 0) != 0 &&
+        line.rfind("  units", 0) != 0)
+      EXPECT_NE(line.find(" ("), std::string::npos) << line;
+}
+
 TEST(Cli, VersionAndHelp) {
   test::TempDir dir;
   auto [rc, out] = run("--version", dir);

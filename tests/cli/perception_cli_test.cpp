@@ -85,7 +85,7 @@ TEST(PerceptionCli, DemoChainOnTheBundledSamples) {
   const std::string votes = test::slurp(dir.file("votes.csv"));
   std::ofstream(dir.file("bad_answer.csv"))
       << votes.substr(0, votes.find('\n', votes.find('\n') + 1) + 1) << "01,1,cheeks,self,1,1,"
-      << "left,perhaps\n";
+      << "left,perhaps,simulated\n";
   r = run(
       "perception analyze '" + dir.file("bad_answer.csv") + "' --out '" + dir.file("bad1") + "'",
       dir);

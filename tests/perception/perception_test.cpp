@@ -129,10 +129,14 @@ TEST(PerceptionPlan, FewSubjectsWarnAndBadInputsFail) {
   ASSERT_NO_FATAL_FAILURE(eval = paper_eval_dir(dir));
   auto conditions = read_evaluation_conditions(eval);
   ASSERT_TRUE(conditions.ok());
-  std::vector<std::string> warnings;
-  auto plan = perception_plan(*conditions, {1, 30, 1}, &warnings);
+  std::vector<std::string> warnings, notes;
+  auto plan = perception_plan(*conditions, {1, 30, 1}, &warnings, &notes);
   ASSERT_TRUE(plan.ok());
-  EXPECT_EQ(warnings.size(), 2u);  // 30 is no multiple of 20; 9 trials < 20 bins
+  EXPECT_EQ(warnings.size(), 1u);  // 30 is no multiple of 20
+  // 9 trials < 20 bins: by design, so a note that says why.
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("each subject rates 9 trials"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("see each comparison 1 or 2 times"), std::string::npos) << notes[0];
   for (const auto& c : plan->comparisons) EXPECT_TRUE(c.views == 1 || c.views == 2);
   EXPECT_FALSE(perception_plan(*conditions, {0, 40, 1}).ok());
   EXPECT_FALSE(read_evaluation_conditions(dir.file("nowhere")).ok());
@@ -330,6 +334,26 @@ TEST(VoteAnalysis, SimulatedViewersGiveThePapersShape) {
   EXPECT_LT(a->per_bin[19].percent_different, 20);
   EXPECT_GT(a->choice.k, 1);
   EXPECT_LE(a->choice.k, 99);
+  // The votes say they are simulated, and the report says so first.
+  EXPECT_EQ(a->simulated_votes, 1800);
+  EXPECT_NE(first.find("original_side,answer,source\n"), std::string::npos);
+  const std::string report = test::slurp(dir.file("analysis/report.html"));
+  EXPECT_NE(report.find("These votes are simulated"), std::string::npos);
+  EXPECT_LT(report.find("These votes are simulated"), report.find("Chosen k"));
+  bool said = false;
+  for (const auto& l : log)
+    said = said || l.find("1800 of the votes are simulated") != std::string::npos;
+  EXPECT_TRUE(said);
+  // Viewers' votes (no source column, as a listening test's sheet has them): no such words.
+  std::string viewers = first;
+  for (size_t at; (at = viewers.find(",simulated")) != std::string::npos;) viewers.erase(at, 10);
+  viewers.replace(viewers.find(",source"), 7, "");
+  auto real = parse_votes(viewers, "viewers.csv");
+  ASSERT_TRUE(real.ok()) << real.status().message();
+  auto b = vote_analysis(*real, {}, nullptr);
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b->simulated_votes, 0);
+  EXPECT_EQ(b->choice.k, a->choice.k);
 }
 
 TEST(VoteAnalysis, BadVotesNameFileLineAndField) {
