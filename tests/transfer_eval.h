@@ -216,10 +216,10 @@ struct Case {
   int hold_compounds = -1;  // >= 0: the target map's solver.hold_compounds
   // Non-empty: the truth's rows are these target names (a viseme set, say) instead of the
   // ARKit 52, on the source and when comparing.
-  std::vector<std::string> truth_names;
+  std::vector<std::string> truth_names = {};
   // Semantic transfer: solve on this rig (its map made like the target's) and copy the weights
   // to the target by ARKit name (the map's "reference"); empty name = the target itself.
-  Rig reference;
+  Rig reference = {};
 };
 
 inline Expected<Score> run(const Case& c, const Eigen::MatrixXd& truth, double rate) {
