@@ -95,6 +95,11 @@ set_tests_properties(three_js_plays_outputs PROPERTIES SKIP_RETURN_CODE 77 TIMEO
 # outside cli/ (README: "How the code is organised").
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND)
+  # The README's examples: those that use only bundled files run; the others say they have
+  # placeholders.
+  add_test(NAME readme_examples
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_examples.py
+                   ${PROJECT_SOURCE_DIR}/README.md $<TARGET_FILE:rigcast>)
   add_test(NAME layout_check
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layout_check.py
                    ${PROJECT_SOURCE_DIR})
