@@ -246,6 +246,12 @@ Status report_clips(const RetargetOptions& o, const std::string& solver,
                             {"max_error_mm", r.max_error_mm},
                             {"jitter", r.jitter},
                             {"solve_seconds", r.solve_seconds}});
+    if (r.keys.keys_before > 0)
+      rep["clips"].back()["keys"] = {{"before", r.keys.keys_before},
+                                     {"after", r.keys.keys_after},
+                                     {"max_weight_error", r.keys.weight_error},
+                                     {"max_rotation_error_deg", r.keys.degrees_error},
+                                     {"max_translation_error_mm", r.keys.mm_error}};
     if (std::isfinite(r.active_per_frame)) {
       auto& c = rep["clips"].back();
       c["active_per_frame"] = r.active_per_frame;
@@ -262,6 +268,16 @@ Status report_clips(const RetargetOptions& o, const std::string& solver,
           buf, sizeof buf, "%s: %d frames, fit RMSE %.3f mm (max %.3f), jitter %.2e, solve %.4f s",
           r.name.c_str(), r.frames, r.fit_rmse_mm, r.max_error_mm, r.jitter, r.solve_seconds);
       log->push_back(buf);
+      if (r.keys.keys_before > 0) {
+        std::snprintf(buf, sizeof buf,
+                      "%s: keys %lld -> %lld (%.1f%%) within %g; largest deviation measured: "
+                      "%.3g weight, %.3g deg, %.3g mm",
+                      r.name.c_str(), static_cast<long long>(r.keys.keys_before),
+                      static_cast<long long>(r.keys.keys_after),
+                      100.0 * r.keys.keys_after / r.keys.keys_before, o.max_error,
+                      r.keys.weight_error, r.keys.degrees_error, r.keys.mm_error);
+        log->push_back(buf);
+      }
     }
   }
   if (!o.report.empty()) {
@@ -274,6 +290,14 @@ Status report_clips(const RetargetOptions& o, const std::string& solver,
         write_text_atomic(html, retarget_report_html(o, solver, reports, previews)));
   }
   return Status::Ok();
+}
+
+// --max-error: the keys each clip's channels need within the bound (glTF outputs; the report
+// gets what was kept and the deviation measured).
+void reduce_clip_keys(double max_error, double mm_per_unit, std::vector<AnimationClip>& clips,
+                      std::vector<ClipReport>& reports) {
+  const KeyTolerance tol{max_error, max_error, max_error, mm_per_unit};
+  for (size_t i = 0; i < clips.size(); ++i) reports[i].keys = reduce_keys(clips[i], tol);
 }
 
 // The character bound to the map (with the caller's leave to use a map made for another).
@@ -410,6 +434,9 @@ Status retarget(const RetargetOptions& o, std::vector<std::string>* log) {
   std::vector<Eigen::MatrixXd> head;  // per clip, 3 x T yaw, pitch, roll (stabilised takes)
   const Eigen::Matrix3d axes = face_axes(*rig);
   for (const ClipReport& r : reports) head.push_back(head_angles(r.head_rotation, axes));
+  if (o.max_error > 0 && !is_csv(o.out))
+    reduce_clip_keys(o.max_error, rig->map->mesh_unit_mm, with_head.empty() ? clips : with_head,
+                     reports);
   std::vector<std::string> written;
   if (o.progress) o.progress("writing " + o.out, 1, 1);
   RIGCAST_RETURN_IF_ERROR(write_animations(*rig->character, with_head.empty() ? clips : with_head,

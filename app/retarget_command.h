@@ -28,6 +28,9 @@ struct RetargetOptions {
   // A head or neck joint the actor's head rotation (what the map's stabilisation takes out)
   // drives, so the character is not frozen from the neck up; empty: none.
   std::string head_joint;
+  // > 0: keyframe reduction, each channel within this of the solve at every frame (weights in
+  // weight units, rotations in degrees, translations in mm); 0: a key every frame. glTF only.
+  double max_error = 0;
   std::string out;          // .glb or .gltf
   std::string report;       // optional JSON report (+ an HTML page beside it, R.html)
   std::string preview_dir;  // optional: a contact sheet per clip, <preview_dir>/<clip>.png

@@ -68,6 +68,10 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->footer(solver_footer());
   cmd->add_option("--head-joint", rt->head_joint,
                   "Joint the actor's head rotation drives (needs a map that stabilises)");
+  cmd->add_option("--max-error", rt->max_error,
+                  "Keyframe reduction: drop keys while playback stays within E of the solve at "
+                  "every frame (weights; degrees; mm). glTF only; default 0: a key every frame")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--any-character", rt->any_character,
                 "Use a map made for another character (its made_for) on this one");
   cmd->add_option("--rate", rt->read.rate_hz, "Frame rate in Hz, overriding the inputs'")

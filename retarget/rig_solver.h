@@ -24,6 +24,7 @@
 #include "rigcast/retarget/solver_settings.h"
 #include "rigcast/rig/animation_clip.h"
 #include "rigcast/rig/character.h"
+#include "rigcast/rig/keyframe_reduction.h"
 
 namespace rigcast {
 
@@ -63,6 +64,9 @@ struct ClipReport {
   // the bound mesh's space (what stabilising took out; the Live Link CSV's head columns).
   // Empty without stabilisation.
   std::vector<Eigen::Quaterniond> head_rotation;
+  // With keyframe reduction (retarget --max-error): the keys kept and the largest deviation
+  // measured; keys_before 0 without it.
+  KeyReport keys;
 };
 
 class RigSolver {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -282,6 +283,20 @@ Status AnimationClip::Validate() const {
     if (tr.node < 0 || tr.values.cols() != frames || !tr.values.allFinite())
       return InvalidInput("clip '" + name + "': translation of node " + std::to_string(tr.node) +
                           ": expected " + std::to_string(frames) + " finite columns");
+  auto keys_ok = [&](const std::vector<int>& k) {
+    if (k.empty()) return true;
+    if (k.front() != 0 || k.back() != frames - 1) return false;
+    for (size_t i = 1; i < k.size(); ++i)
+      if (k[i] <= k[i - 1]) return false;
+    return true;
+  };
+  bool keys = true;
+  for (const auto& w : weights) keys = keys && keys_ok(w.keys);
+  for (const auto& r : rotations) keys = keys && keys_ok(r.keys);
+  for (const auto& tr : translations) keys = keys && keys_ok(tr.keys);
+  if (!keys)
+    return InvalidInput("clip '" + name + "': keys: expected frames rising from 0 to " +
+                        std::to_string(frames - 1));
   return Status::Ok();
 }
 
@@ -307,18 +322,35 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
     if (Status s = clip.Validate(); !s.ok()) return InvalidInput(path + ": " + s.message());
     tinygltf::Animation anim;
     anim.name = clip.name;
-    std::vector<float> times(static_cast<size_t>(clip.frames));
-    for (int t = 0; t < clip.frames; ++t) times[t] = static_cast<float>(t / clip.rate_hz);
-    const int input = bw.floats(times.data(), times.size(), TINYGLTF_TYPE_SCALAR, 1, true);
-    auto add = [&](int node, const std::string& path_name, const Eigen::MatrixXd& values, int type,
-                   int components) -> Status {
+    // One time accessor per distinct key set (every frame, or what keyframe reduction kept).
+    std::map<std::vector<int>, int> inputs;
+    auto input_of = [&](const std::vector<int>& keys) {
+      auto it = inputs.find(keys);
+      if (it != inputs.end()) return it->second;
+      std::vector<float> times;
+      if (keys.empty())
+        for (int t = 0; t < clip.frames; ++t) times.push_back(static_cast<float>(t / clip.rate_hz));
+      else
+        for (int t : keys) times.push_back(static_cast<float>(t / clip.rate_hz));
+      const int input = bw.floats(times.data(), times.size(), TINYGLTF_TYPE_SCALAR, 1, true);
+      inputs.emplace(keys, input);
+      return input;
+    };
+    auto add = [&](int node, const std::string& path_name, const Eigen::MatrixXd& all, int type,
+                   int components, const std::vector<int>& keys) -> Status {
       const int gnode = target_node(m, c, node, converted);
       if (gnode < 0 || gnode >= static_cast<int>(m.nodes.size()))
         return InvalidInput(path + ": clip '" + clip.name + "': node " + std::to_string(node) +
                             ": expected an index below " + std::to_string(m.nodes.size()));
-      const std::vector<float> v = to_floats(values);
+      Eigen::MatrixXd kept;
+      if (!keys.empty()) {
+        kept.resize(all.rows(), static_cast<Eigen::Index>(keys.size()));
+        for (size_t i = 0; i < keys.size(); ++i)
+          kept.col(static_cast<Eigen::Index>(i)) = all.col(keys[i]);
+      }
+      const std::vector<float> v = to_floats(keys.empty() ? all : kept);
       tinygltf::AnimationSampler s;
-      s.input = input;
+      s.input = input_of(keys);
       s.output = bw.floats(v.data(), v.size() / components, type, components, false);
       s.interpolation = "LINEAR";
       anim.samplers.push_back(s);
@@ -341,12 +373,13 @@ Status write_animated_gltf(const Character& c, const std::vector<AnimationClip>&
                               m.nodes[gnode].name + "': expected " + std::to_string(k) +
                               " morph targets, found " + std::to_string(w.values.rows()));
       }
-      RIGCAST_RETURN_IF_ERROR(add(w.node, "weights", w.values, TINYGLTF_TYPE_SCALAR, 1));
+      RIGCAST_RETURN_IF_ERROR(add(w.node, "weights", w.values, TINYGLTF_TYPE_SCALAR, 1, w.keys));
     }
     for (const auto& r : clip.rotations)
-      RIGCAST_RETURN_IF_ERROR(add(r.node, "rotation", r.values, TINYGLTF_TYPE_VEC4, 4));
+      RIGCAST_RETURN_IF_ERROR(add(r.node, "rotation", r.values, TINYGLTF_TYPE_VEC4, 4, r.keys));
     for (const auto& tr : clip.translations)
-      RIGCAST_RETURN_IF_ERROR(add(tr.node, "translation", tr.values, TINYGLTF_TYPE_VEC3, 3));
+      RIGCAST_RETURN_IF_ERROR(
+          add(tr.node, "translation", tr.values, TINYGLTF_TYPE_VEC3, 3, tr.keys));
     m.animations.push_back(std::move(anim));
   }
   m.buffers[0].uri.clear();

@@ -58,7 +58,7 @@ fi
 
 # The test suite runs on the release build (GCC -O2, as the demo's) with address + undefined
 # sanitizers on: every test is also a memory-safety and UB check. build-san/ stays apart from
-# the demo's build/, which also builds the benchmarks.
+# the demo's build/ (where a plain `cmake --build build` also builds the benchmarks).
 echo "== building rigcast with address + undefined sanitizers (build-san/)"
 cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Release -DRIGCAST_SANITIZE=ON -DRIGCAST_BUILD_BENCH=OFF \
       -DRIGCAST_TOOLS_DIR="$PWD/build/tools" ${RIGCAST_CMAKE_ARGS:-} >/dev/null
