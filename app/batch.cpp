@@ -126,6 +126,7 @@ Expected<BatchPlan> plan_batch(const BatchManifest& m) {
               {"character", character_settings(m.characters[out.character], base)},
               {"lines", json::array()}};
     for (int i : out.items) s["lines"].push_back(line_settings(m.lines[plan.items[i].line], base));
+    if (m.max_error > 0) s["max_error"] = m.max_error;  // absent when 0: older hashes still hold
     out.settings_hash = fnv1a_hex(s.dump());
   }
   return plan;

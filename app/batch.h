@@ -62,6 +62,10 @@ struct BatchItemReport {
   // Blendshape weights (retarget's report: rig_solver.h ClipReport); NaN without them.
   double active_per_frame = NAN, at_bound_per_frame = NAN, antagonists = NAN, compound_share = NAN;
   double seconds = 0;  // read + solve of this run (0 when skipped)
+  // output.max_error: the keys kept and the deviation measured (keys_before 0 without it, and
+  // for items skipped as up to date)
+  int64_t keys_before = 0, keys_after = 0;
+  double key_weight_error = 0, key_degrees_error = 0;
 };
 
 struct BatchSummary {

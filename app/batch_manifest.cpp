@@ -104,6 +104,51 @@ bool ends_with(const std::string& s, const std::string& suffix) {
          s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// The manifest's "output" object into m (mode, folder, name pattern, max_error).
+Status parse_output(const json& out, const std::filesystem::path& base, Reader& r,
+                    BatchManifest& m) {
+  if (!out.is_object()) return r.error("output", "an object", out);
+  RIGCAST_RETURN_IF_ERROR(r.known_keys(out, "output", {"mode", "folder", "name", "max_error"}));
+  if (out.contains("max_error")) {
+    const json& e = out["max_error"];
+    if (!e.is_number() || !(e.get<double>() >= 0) || !std::isfinite(e.get<double>()))
+      return r.error("output.max_error", "a number >= 0", e);
+    m.max_error = e.get<double>();
+  }
+  const std::string mode = out.value("mode", json("per_character")).is_string()
+                               ? out.value("mode", std::string("per_character"))
+                               : std::string();
+  if (mode == "per_character") {
+    m.mode = BatchOutputMode::kPerCharacter;
+  } else if (mode == "per_line") {
+    m.mode = BatchOutputMode::kPerLine;
+  } else {
+    return r.error("output.mode", "\"per_character\" or \"per_line\"", out["mode"]);
+  }
+  m.folder = base.empty() ? "." : base.lexically_normal().string();
+  if (out.contains("folder"))
+    RIGCAST_RETURN_IF_ERROR(r.path(out["folder"], "output.folder", m.folder));
+  m.name_pattern =
+      m.mode == BatchOutputMode::kPerCharacter ? "{character}.glb" : "{character}/{line}.glb";
+  if (out.contains("name"))
+    RIGCAST_RETURN_IF_ERROR(r.string(out["name"], "output.name", m.name_pattern));
+  const bool has_c = m.name_pattern.find("{character}") != std::string::npos;
+  const bool has_l = m.name_pattern.find("{line}") != std::string::npos;
+  if (!has_c || (m.mode == BatchOutputMode::kPerLine) != has_l)
+    return r.error("output.name",
+                   m.mode == BatchOutputMode::kPerLine
+                       ? "a pattern with {character} and {line} (one file per pair)"
+                       : "a pattern with {character} and no {line} (one file per character)",
+                   out.value("name", json()));
+  if (!ends_with(m.name_pattern, ".glb") && !ends_with(m.name_pattern, ".gltf"))
+    return r.error("output.name", "a name ending in .glb or .gltf", out.value("name", json()));
+  if (std::filesystem::path(m.name_pattern).is_absolute() ||
+      m.name_pattern.find("..") != std::string::npos)
+    return r.error("output.name", "a relative name inside the output folder",
+                   out.value("name", json()));
+  return Status::Ok();
+}
+
 }  // namespace
 
 Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std::string& file) {
@@ -218,40 +263,7 @@ Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std:
     m.lines.push_back(std::move(l));
   }
 
-  const json out = j.value("output", json::object());
-  if (!out.is_object()) return r.error("output", "an object", out);
-  RIGCAST_RETURN_IF_ERROR(r.known_keys(out, "output", {"mode", "folder", "name"}));
-  const std::string mode = out.value("mode", json("per_character")).is_string()
-                               ? out.value("mode", std::string("per_character"))
-                               : std::string();
-  if (mode == "per_character") {
-    m.mode = BatchOutputMode::kPerCharacter;
-  } else if (mode == "per_line") {
-    m.mode = BatchOutputMode::kPerLine;
-  } else {
-    return r.error("output.mode", "\"per_character\" or \"per_line\"", out["mode"]);
-  }
-  m.folder = base.empty() ? "." : base.lexically_normal().string();
-  if (out.contains("folder"))
-    RIGCAST_RETURN_IF_ERROR(r.path(out["folder"], "output.folder", m.folder));
-  m.name_pattern =
-      m.mode == BatchOutputMode::kPerCharacter ? "{character}.glb" : "{character}/{line}.glb";
-  if (out.contains("name"))
-    RIGCAST_RETURN_IF_ERROR(r.string(out["name"], "output.name", m.name_pattern));
-  const bool has_c = m.name_pattern.find("{character}") != std::string::npos;
-  const bool has_l = m.name_pattern.find("{line}") != std::string::npos;
-  if (!has_c || (m.mode == BatchOutputMode::kPerLine) != has_l)
-    return r.error("output.name",
-                   m.mode == BatchOutputMode::kPerLine
-                       ? "a pattern with {character} and {line} (one file per pair)"
-                       : "a pattern with {character} and no {line} (one file per character)",
-                   out.value("name", json()));
-  if (!ends_with(m.name_pattern, ".glb") && !ends_with(m.name_pattern, ".gltf"))
-    return r.error("output.name", "a name ending in .glb or .gltf", out.value("name", json()));
-  if (std::filesystem::path(m.name_pattern).is_absolute() ||
-      m.name_pattern.find("..") != std::string::npos)
-    return r.error("output.name", "a relative name inside the output folder",
-                   out.value("name", json()));
+  RIGCAST_RETURN_IF_ERROR(parse_output(j.value("output", json::object()), base, r, m));
   return m;
 }
 

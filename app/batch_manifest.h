@@ -29,8 +29,10 @@
 //                                                     // lines as animations (default), or
 //                                                     // "per_line": one file per (line, char.)
 //              "folder": "out",                       // default: the manifest's folder
-//              "name": "{character}.glb"}             // default; per_line:
-//              "{character}/{line}.glb"
+//              "name": "{character}.glb",             // default; per_line:
+//                                                     // "{character}/{line}.glb"
+//              "max_error": 0.01}                     // optional: keyframe reduction (retarget
+//                                                     // --max-error); default 0, every frame
 // }
 //
 // Relative paths are resolved against the manifest's folder; "${NAME}" in a path is replaced by
@@ -76,7 +78,9 @@ struct BatchManifest {
   BatchOutputMode mode = BatchOutputMode::kPerCharacter;
   std::string folder;        // resolved
   std::string name_pattern;  // "{character}" and (per_line) "{line}"; ends in .glb or .gltf
-  std::string file;          // the manifest as given (for messages)
+  // output.max_error: keyframe reduction as retarget --max-error (0: a key every frame)
+  double max_error = 0;
+  std::string file;  // the manifest as given (for messages)
 };
 
 Expected<BatchManifest> parse_batch_manifest(const std::string& text, const std::string& file);

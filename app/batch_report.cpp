@@ -99,6 +99,11 @@ Expected<BatchSummary> write_batch_report(const BatchRun& run) {
                             {"jitter", r.jitter},
                             {"seconds", r.seconds}});
     put_weight_statistics(r, rep["items"].back());
+    if (r.keys_before > 0)
+      rep["items"].back()["keys"] = {{"before", r.keys_before},
+                                     {"after", r.keys_after},
+                                     {"max_weight_error", r.key_weight_error},
+                                     {"max_rotation_error_deg", r.key_degrees_error}};
     if (!o.preview.empty()) rep["items"].back()["preview"] = r.status == "failed" ? "" : r.preview;
     char pinned[32] = "";
     if (std::isfinite(r.at_bound_per_frame))

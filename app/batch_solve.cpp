@@ -19,6 +19,7 @@
 #include "rigcast/pca/param_take.h"
 #include "rigcast/rig/animated_gltf.h"
 #include "rigcast/rig/character_io.h"
+#include "rigcast/rig/keyframe_reduction.h"
 #include "rigcast/take/take_io.h"
 
 namespace rigcast::batch_detail {
@@ -73,13 +74,31 @@ class Progress {
 
 // After a line's solve: its contact sheet (drawn from the stabilised clip), then the map's head
 // joint on lines whose takes were stabilised (PCA lines carry no head motion).
-Status finish_clip(const RetargetRig& rig, AnimationClip& clip, const ClipReport& rep,
-                   const Eigen::MatrixXd* warped, const std::string& preview) {
+Status finish_clip(const RetargetRig& rig, AnimationClip& clip, ClipReport& rep,
+                   const Eigen::MatrixXd* warped, const std::string& preview, double max_error) {
   if (warped) RIGCAST_RETURN_IF_ERROR(write_retarget_preview(rig, clip, *warped, preview).status());
   if (!rig.map->head_joint.empty() && !rep.head_rotation.empty())
     RIGCAST_RETURN_IF_ERROR(
         add_head_channel(rig, rig.map->head_joint, rig.map->file + ": head_joint", rep, clip));
+  if (max_error > 0)
+    rep.keys = reduce_keys(clip, {max_error, max_error, max_error, rig.map->mesh_unit_mm});
   return Status::Ok();
+}
+
+// A solved item's figures, as the report gives them.
+void record(const ClipReport& rep, BatchItemReport& r) {
+  r.frames = rep.frames;
+  r.fit_rmse_mm = rep.fit_rmse_mm;
+  r.max_error_mm = rep.max_error_mm;
+  r.jitter = rep.jitter;
+  r.active_per_frame = rep.active_per_frame;
+  r.at_bound_per_frame = rep.at_bound_per_frame;
+  r.antagonists = rep.antagonists;
+  r.compound_share = rep.compound_share;
+  r.keys_before = rep.keys.keys_before;
+  r.keys_after = rep.keys.keys_after;
+  r.key_weight_error = rep.keys.weight_error;
+  r.key_degrees_error = rep.keys.degrees_error;
 }
 
 Status check_finite(const MarkerTake& take, const std::string& what) {
@@ -212,7 +231,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
     s = clip.Validate();
     if (!s.ok())
       return InvalidInput((l.take.empty() ? l.params : l.take) + ": solved clip: " + s.message());
-    return finish_clip(*rig, clip, rep, sheet ? &warped : nullptr, items[i].preview);
+    return finish_clip(*rig, clip, rep, sheet ? &warped : nullptr, items[i].preview, m.max_error);
   };
 
   auto write_output = [&](int oi) {
@@ -272,14 +291,7 @@ void solve_batch(BatchRun& run, const std::vector<int>& pending) {
           r.seconds = std::chrono::duration<double>(Clock::now() - ts).count();
           if (s.ok()) {
             r.status = "done";
-            r.frames = rep.frames;
-            r.fit_rmse_mm = rep.fit_rmse_mm;
-            r.max_error_mm = rep.max_error_mm;
-            r.jitter = rep.jitter;
-            r.active_per_frame = rep.active_per_frame;
-            r.at_bound_per_frame = rep.at_bound_per_frame;
-            r.antagonists = rep.antagonists;
-            r.compound_share = rep.compound_share;
+            record(rep, r);
           } else {
             r.status = "failed";
             r.error = "lines[" + std::to_string(plan.items[i].line) + "] " + r.line + " -> " +

@@ -137,6 +137,48 @@ TEST(BatchSamples, TheMapsHeadJointTurnsTheHeadAsRetargetDoes) {
   EXPECT_FALSE(test::slurp(d + "/r.glb") == test::slurp(d + "/still.glb"));
 }
 
+TEST(BatchSamples, OutputMaxErrorReducesKeysAsRetargetDoes) {
+  // output.max_error: the same bytes as retarget --max-error, fewer than without it, and the
+  // report says what was kept.
+  test::TempDir dir;
+  const std::string s = std::string(RIGCAST_SOURCE_DIR) + "/samples";
+  const std::string d = dir.path().string();
+  auto [rc, out] =
+      rigcast("convert '" + s + "/animface_cheeks.c3d' '" + d + "/cheeks.c3d' --frames 0:240", dir);
+  ASSERT_EQ(rc, 0) << out;
+  const json manifest = {
+      {"characters",
+       {{{"name", "rocketbox"},
+         {"file", s + "/characters/rocketbox_male_08.glb"},
+         {"map", s + "/characters/rocketbox_male_08.map.json"}}}},
+      {"lines", {{{"take", "cheeks.c3d"}}}},
+      {"output", {{"mode", "per_line"}, {"name", "{line}.{character}.glb"}, {"max_error", 0.01}}}};
+  std::ofstream(d + "/batch.json") << manifest.dump(1);
+  std::tie(rc, out) = rigcast("batch '" + d + "/batch.json'", dir);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string retarget =
+      "retarget --character '" + s + "/characters/rocketbox_male_08.glb' --map '" + s +
+      "/characters/rocketbox_male_08.map.json' --markers '" + d + "/cheeks.c3d' --out '" + d;
+  std::tie(rc, out) = rigcast(retarget + "/r.glb' --max-error 0.01", dir);
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rigcast(retarget + "/full.glb'", dir);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_TRUE(test::slurp(d + "/cheeks.rocketbox.glb") == test::slurp(d + "/r.glb"));
+  EXPECT_LT(test::slurp(d + "/r.glb").size(), test::slurp(d + "/full.glb").size());
+  const json rep = json::parse(test::slurp(d + "/report.json"));
+  const json& keys = rep["items"][0]["keys"];
+  EXPECT_EQ(keys["before"], 240);
+  EXPECT_LT(keys["after"].get<int>(), 240);
+  EXPECT_LE(keys["max_weight_error"].get<double>(), 0.01);
+  // A bad value is named.
+  json bad = manifest;
+  bad["output"]["max_error"] = -1;
+  std::ofstream(d + "/bad.json") << bad.dump(1);
+  std::tie(rc, out) = rigcast("batch '" + d + "/bad.json'", dir);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("output.max_error"), std::string::npos) << out;
+}
+
 TEST(BatchSamples, BadManifestAndShardAreOneLineErrors) {
   test::TempDir dir;
   std::ofstream(dir.file("b.json")) << R"({"characters": [], "lines": []})";
