@@ -81,7 +81,7 @@ Status finish_clip(const RetargetRig& rig, AnimationClip& clip, ClipReport& rep,
     RIGCAST_RETURN_IF_ERROR(
         add_head_channel(rig, rig.map->head_joint, rig.map->file + ": head_joint", rep, clip));
   if (max_error > 0)
-    rep.keys = reduce_keys(clip, {max_error, max_error, max_error, rig.map->mesh_unit_mm});
+    rep.keys = reduce_keys(clip, KeyTolerance::uniform(max_error, rig.map->mesh_unit_mm));
   return Status::Ok();
 }
 

@@ -219,8 +219,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     return InvalidInput(o.markers + ": option 'frame': expected 0.." +
                         std::to_string(take->frame_count() - 1) + ", found " +
                         std::to_string(o.frame));
-  const int frame = o.frame;
-  note_neutral_frame(*take, o.markers, frame, log);
+  note_neutral_frame(*take, o.markers, o.frame, log);
   auto character = load_character(o.character, o.neutral);
   if (!character.ok()) return character.status();
   CorrespondenceMap map;
@@ -235,8 +234,8 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
     if (it == take->names.end())
       return InvalidInput(o.markers + ": marker '" + name + "': expected in the take, not found");
     const int m = static_cast<int>(it - take->names.begin());
-    if (!take->valid(m, frame))
-      return InvalidInput(o.markers + ": marker '" + name + "' frame " + std::to_string(frame) +
+    if (!take->valid(m, o.frame))
+      return InvalidInput(o.markers + ": marker '" + name + "' frame " + std::to_string(o.frame) +
                           ": expected a valid position, found a gap");
     return m;
   };
@@ -249,7 +248,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
       return InvalidInput("option 'landmark' " + o.landmarks[i].first + "=" + std::to_string(v) +
                           ": expected a vertex below " + std::to_string(mesh.neutral.cols()) +
                           " (mesh '" + mesh.name + "')");
-    src.col(i) = take->positions.block<3, 1>(3 * *m, frame);
+    src.col(i) = take->positions.block<3, 1>(3 * *m, o.frame);
     dst.col(i) = mesh.neutral.col(v);
   }
   auto fit = similarity_fit(src, dst);
@@ -275,7 +274,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   for (int m = 0; m < take->marker_count(); ++m) {
     const std::string& name = take->names[m];
     if (!o.drop.empty() && std::regex_match(name, drop)) continue;
-    if (!take->valid(m, frame)) {
+    if (!take->valid(m, o.frame)) {
       if (log)
         log->push_back("warning: marker '" + name +
                        "' has no position in the neutral frame; left out");
@@ -289,7 +288,8 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
       c.vertex = lm->second;
     } else {
       const Eigen::Vector3d similar =
-          fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, frame) + fit->translation;
+          fit->scale * fit->rotation * take->positions.block<3, 1>(3 * m, o.frame) +
+          fit->translation;
       Eigen::Matrix3Xd x = similar;
       Eigen::Matrix3Xd corrected(3, 1);
       rbf_apply(*correction, x, corrected);
@@ -322,7 +322,7 @@ Status map_init(const MapInitOptions& o, std::vector<std::string>* log) {
   auto rel = std::filesystem::relative(std::filesystem::absolute(o.markers), map_dir, ec);
   map.neutral_take =
       ec || rel.empty() ? std::filesystem::absolute(o.markers).string() : rel.string();
-  map.neutral_frame = frame;
+  map.neutral_frame = o.frame;
   const bool no_stabilize = o.stabilize.size() == 1 && o.stabilize[0] == "none";
   if (!no_stabilize) map.stabilize = o.stabilize;
   // A ridge for targets that overlap at the markers (scaled with the rig, blendshape_solve.h):

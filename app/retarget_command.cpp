@@ -296,8 +296,8 @@ Status report_clips(const RetargetOptions& o, const std::string& solver,
 // gets what was kept and the deviation measured).
 void reduce_clip_keys(double max_error, double mm_per_unit, std::vector<AnimationClip>& clips,
                       std::vector<ClipReport>& reports) {
-  const KeyTolerance tol{max_error, max_error, max_error, mm_per_unit};
-  for (size_t i = 0; i < clips.size(); ++i) reports[i].keys = reduce_keys(clips[i], tol);
+  for (size_t i = 0; i < clips.size(); ++i)
+    reports[i].keys = reduce_keys(clips[i], KeyTolerance::uniform(max_error, mm_per_unit));
 }
 
 // The character bound to the map (with the caller's leave to use a map made for another).

@@ -48,7 +48,7 @@ Status take_convert(const TakeConvertOptions& o, std::vector<std::string>* warni
                   static_cast<unsigned long long>(ec ? 0 : bytes));
     log->push_back("wrote " + o.output + line);
   }
-  return Status();
+  return Status::Ok();
 }
 
 }  // namespace rigcast

@@ -4,7 +4,6 @@
 
 #include "rigcast/app/batch.h"
 #include "rigcast/cli/command.h"
-#include "rigcast/core/printable.h"
 
 namespace rigcast::cli {
 
@@ -38,8 +37,7 @@ void add_batch_commands(CLI::App& app, Action* action) {
       batch_tune_allocator();
       std::vector<std::string> log;
       Status s = run_batch(a->batch, nullptr, &log);
-      for (const auto& line : log)
-        std::fprintf(stderr, "%s\n", printable(flag_names(line)).c_str());
+      print_log_lines(log);
       return report(s);
     };
   });

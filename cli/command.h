@@ -36,6 +36,9 @@ int report(const Status& status);
 // On success prints the command's log lines (what it wrote) to stderr, which keeps stdout for
 // what was asked for (--json, CSV); then report(status).
 int print_log(const Status& status, const std::vector<std::string>& log);
+// Prints log lines to stderr as print_log does, whatever the status (batch: done items' lines
+// beside the failed ones').
+void print_log_lines(const std::vector<std::string>& log);
 // Prints each warning as "rigcast: warning: <text>".
 void print_warnings(const std::vector<std::string>& warnings);
 

@@ -40,9 +40,12 @@ int report(const Status& status) {
   return status.code() == StatusCode::kInternal ? 1 : 2;
 }
 
+void print_log_lines(const std::vector<std::string>& log) {
+  for (const auto& line : log) std::fprintf(stderr, "%s\n", printable(flag_names(line)).c_str());
+}
+
 int print_log(const Status& s, const std::vector<std::string>& log) {
-  if (s.ok())
-    for (const auto& line : log) std::fprintf(stderr, "%s\n", printable(flag_names(line)).c_str());
+  if (s.ok()) print_log_lines(log);
   return report(s);
 }
 

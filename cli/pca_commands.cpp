@@ -45,23 +45,6 @@ Status finish_corpus(CorpusArgs& a) {
   return Status::Ok();
 }
 
-// Runs `work` (pca fit or evaluate) with the corpus's take-by-take progress on stderr; the
-// meter's line ends before the log is printed.
-template <typename Work>
-int with_progress(const char* command, CorpusOptions* corpus, Work work) {
-  std::vector<std::string> log;
-  Status s;
-  {
-    ProgressMeter meter(command, "takes");
-    corpus->progress = [&meter](const std::string& stage, int64_t done, int64_t total) {
-      meter.update(done, total, stage);
-    };
-    s = work(&log);
-    corpus->progress = nullptr;
-  }
-  return print_log(s, log);
-}
-
 }  // namespace
 
 void add_pca_commands(CLI::App& app, Action* action) {
@@ -76,9 +59,11 @@ void add_pca_commands(CLI::App& app, Action* action) {
     *action = [fit] {
       if (Status s = finish_corpus(fit->first); !s.ok()) return report(s);
       fit->second.corpus = fit->first.options;
-      return with_progress(
-          "rigcast pca fit", &fit->second.corpus,
-          [&](std::vector<std::string>* log) { return pca_fit(fit->second, log); });
+      std::vector<std::string> log;
+      const Status s =
+          with_progress("rigcast pca fit", "takes", &fit->second.corpus.progress, &log,
+                        [&](std::vector<std::string>* l) { return pca_fit(fit->second, l); });
+      return print_log(s, log);
     };
   });
 
@@ -134,9 +119,11 @@ void add_pca_commands(CLI::App& app, Action* action) {
     *action = [ev] {
       if (Status s = finish_corpus(ev->first); !s.ok()) return report(s);
       ev->second.corpus = ev->first.options;
-      return with_progress(
-          "rigcast pca evaluate", &ev->second.corpus,
-          [&](std::vector<std::string>* log) { return pca_evaluate(ev->second, log); });
+      std::vector<std::string> log;
+      const Status s =
+          with_progress("rigcast pca evaluate", "takes", &ev->second.corpus.progress, &log,
+                        [&](std::vector<std::string>* l) { return pca_evaluate(ev->second, l); });
+      return print_log(s, log);
     };
   });
 }

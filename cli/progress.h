@@ -5,7 +5,11 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <vector>
+
+#include "rigcast/core/status.h"
 
 namespace rigcast::cli {
 
@@ -30,5 +34,22 @@ class ProgressMeter {
   int64_t last_done_ = 0;
   bool tty_ = false, drawn_ = false;
 };
+
+// The library's progress callback (stage, done, total), as retarget and the PCA corpus take it.
+using ProgressSlot = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
+
+// Runs work(&log) with `*slot` feeding a ProgressMeter (command, unit), then clears the slot;
+// the meter's line ends before the caller prints the log. Returns work's status.
+template <typename Work>
+Status with_progress(const char* command, const char* unit, ProgressSlot* slot,
+                     std::vector<std::string>* log, Work work) {
+  ProgressMeter meter(command, unit);
+  *slot = [&meter](const std::string& stage, int64_t done, int64_t total) {
+    meter.update(done, total, stage);
+  };
+  Status s = work(log);
+  *slot = nullptr;
+  return s;
+}
 
 }  // namespace rigcast::cli

@@ -87,15 +87,8 @@ void add_retarget_commands(CLI::App& app, Action* action) {
   cmd->callback([rt, action] {
     *action = [rt] {
       std::vector<std::string> log;
-      Status s = Status::Ok();
-      {
-        ProgressMeter meter("rigcast retarget", "frames");
-        rt->progress = [&meter](const std::string& stage, int64_t done, int64_t total) {
-          meter.update(done, total, stage);
-        };
-        s = retarget(*rt, &log);
-        rt->progress = nullptr;
-      }  // the bar's line ends before the log
+      const Status s = with_progress("rigcast retarget", "frames", &rt->progress, &log,
+                                     [&](std::vector<std::string>* l) { return retarget(*rt, l); });
       return print_log(s, log);
     };
   });

@@ -42,8 +42,9 @@ struct TranslationError {
 // Ramer-Douglas-Peucker over frames 0..n-1: split each span at its worst frame until every
 // frame is within `tol` of the playback between the span's ends. Iterative (no recursion depth
 // to overflow on long clips); spans are taken left to right, so the result is deterministic.
+// *worst: the largest deviation over the spans kept, which is the playback's over all frames.
 template <typename Error>
-std::vector<int> rdp_keys(int n, double tol, const Error& error) {
+std::vector<int> rdp_keys(int n, double tol, const Error& error, double* worst) {
   std::vector<int> keys;
   if (n <= 0) return keys;
   if (n == 1 || !(tol > 0)) {
@@ -56,11 +57,14 @@ std::vector<int> rdp_keys(int n, double tol, const Error& error) {
   while (!spans.empty()) {
     const auto [a, b] = spans.back();
     spans.pop_back();
-    double worst = -1;
+    double span_worst = -1;
     int at = -1;
     for (int t = a + 1; t < b; ++t)
-      if (const double e = error(a, b, t); e > worst) worst = e, at = t;
-    if (at < 0 || worst <= tol) continue;
+      if (const double e = error(a, b, t); e > span_worst) span_worst = e, at = t;
+    if (at < 0 || span_worst <= tol) {
+      *worst = std::max(*worst, span_worst);
+      continue;
+    }
     keep[at] = 1;
     spans.emplace_back(at, b);
     spans.emplace_back(a, at);
@@ -70,64 +74,26 @@ std::vector<int> rdp_keys(int n, double tol, const Error& error) {
   return keys;
 }
 
-// The largest deviation over frames of playback between consecutive keys (all frames: 0).
-template <typename Error>
-double deviation(const std::vector<int>& keys, const Error& error) {
-  double worst = 0;
-  for (size_t i = 1; i < keys.size(); ++i)
-    for (int t = keys[i - 1] + 1; t < keys[i]; ++t)
-      worst = std::max(worst, error(keys[i - 1], keys[i], t));
-  return worst;
-}
-
-int64_t count(const std::vector<int>& keys, int frames) {
-  return keys.empty() ? frames : static_cast<int64_t>(keys.size());
-}
-
 }  // namespace
 
 KeyReport reduce_keys(AnimationClip& clip, const KeyTolerance& tol) {
   KeyReport r;
   const int n = clip.frames;
   for (auto& w : clip.weights) {
-    r.keys_before += n;
-    w.keys = rdp_keys(n, tol.weight, WeightError{w.values});
+    w.keys = rdp_keys(n, tol.weight, WeightError{w.values}, &r.weight_error);
+    r.keys_after += static_cast<int64_t>(w.keys.size());
   }
   for (auto& q : clip.rotations) {
-    r.keys_before += n;
-    q.keys = rdp_keys(n, tol.degrees, RotationError{q.values});
+    q.keys = rdp_keys(n, tol.degrees, RotationError{q.values}, &r.degrees_error);
+    r.keys_after += static_cast<int64_t>(q.keys.size());
   }
   for (auto& tr : clip.translations) {
-    r.keys_before += n;
-    tr.keys = rdp_keys(n, tol.mm, TranslationError{tr.values, tol.mm_per_unit});
+    tr.keys = rdp_keys(n, tol.mm, TranslationError{tr.values, tol.mm_per_unit}, &r.mm_error);
+    r.keys_after += static_cast<int64_t>(tr.keys.size());
   }
-  const KeyReport d = key_deviation(clip, tol);
-  r.keys_after = d.keys_after;
-  r.weight_error = d.weight_error;
-  r.degrees_error = d.degrees_error;
-  r.mm_error = d.mm_error;
-  return r;
-}
-
-KeyReport key_deviation(const AnimationClip& clip, const KeyTolerance& tol) {
-  KeyReport r;
-  const int n = clip.frames;
-  for (const auto& w : clip.weights) {
-    r.keys_before += n;
-    r.keys_after += count(w.keys, n);
-    r.weight_error = std::max(r.weight_error, deviation(w.keys, WeightError{w.values}));
-  }
-  for (const auto& q : clip.rotations) {
-    r.keys_before += n;
-    r.keys_after += count(q.keys, n);
-    r.degrees_error = std::max(r.degrees_error, deviation(q.keys, RotationError{q.values}));
-  }
-  for (const auto& tr : clip.translations) {
-    r.keys_before += n;
-    r.keys_after += count(tr.keys, n);
-    r.mm_error =
-        std::max(r.mm_error, deviation(tr.keys, TranslationError{tr.values, tol.mm_per_unit}));
-  }
+  r.keys_before =
+      static_cast<int64_t>(n) *
+      static_cast<int64_t>(clip.weights.size() + clip.rotations.size() + clip.translations.size());
   return r;
 }
 

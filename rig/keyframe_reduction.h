@@ -16,6 +16,9 @@ struct KeyTolerance {
   double degrees = 0;      // rotation: the angle between played and solved
   double mm = 0;           // translation: the distance between played and solved
   double mm_per_unit = 1;  // the file's translations are in these units
+
+  // One bound E for every kind, each in its own unit (retarget --max-error, batch max_error).
+  static KeyTolerance uniform(double e, double mm_per_unit) { return {e, e, e, mm_per_unit}; }
 };
 
 // What a clip's channels keep, and the largest deviation of their playback from the solved
@@ -25,12 +28,9 @@ struct KeyReport {
   double weight_error = 0, degrees_error = 0, mm_error = 0;
 };
 
-// Sets every channel's `keys` (a channel already reduced starts again from all frames).
+// Sets every channel's `keys` (a channel already reduced starts again from all frames) and
+// reports the largest deviation of the result's playback from the values at every frame.
 // Tolerances <= 0 keep every frame of that kind of channel.
 KeyReport reduce_keys(AnimationClip& clip, const KeyTolerance& tolerance);
-
-// The deviation of the clip's playback (its keys; every frame where it has none) from its
-// values, at every frame.
-KeyReport key_deviation(const AnimationClip& clip, const KeyTolerance& tolerance);
 
 }  // namespace rigcast

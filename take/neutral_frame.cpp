@@ -33,18 +33,24 @@ Expected<NeutralFrame> neutral_frame(const MarkerTake& take, const std::string& 
     return p;
   };
   const auto n = static_cast<double>(used.size());
-  Eigen::Matrix3Xd reference = pose(complete[0]);
-  std::vector<Eigen::Matrix3Xd> aligned(complete.size());
-  std::vector<double> column(complete.size());
+  // The median pose from at most kSample frames spread over the take (memory stays bounded on
+  // long takes); then every frame is judged against it, one at a time.
+  constexpr size_t kSample = 4096;
+  std::vector<int> sample;
+  for (size_t i = 0; i < complete.size() && sample.size() < kSample; ++i)
+    sample.push_back(complete[complete.size() <= kSample ? i : i * complete.size() / kSample]);
+  Eigen::Matrix3Xd reference = pose(sample[0]);
+  std::vector<Eigen::Matrix3Xd> aligned(sample.size());
+  std::vector<double> column(sample.size());
   for (int round = 0; round < 3; ++round) {
-    for (size_t i = 0; i < complete.size(); ++i) {
-      const Eigen::Matrix3Xd p = pose(complete[i]);
+    for (size_t i = 0; i < sample.size(); ++i) {
+      const Eigen::Matrix3Xd p = pose(sample[i]);
       auto fit = rigid_fit(p, reference);
       aligned[i] = fit.ok() ? fit->apply(p) : p;
     }
     for (Eigen::Index m = 0; m < reference.cols(); ++m)
       for (int c = 0; c < 3; ++c) {
-        for (size_t i = 0; i < complete.size(); ++i) column[i] = aligned[i](c, m);
+        for (size_t i = 0; i < sample.size(); ++i) column[i] = aligned[i](c, m);
         auto mid = column.begin() + static_cast<long>(column.size() / 2);
         std::nth_element(column.begin(), mid, column.end());
         reference(c, m) = *mid;
@@ -52,12 +58,13 @@ Expected<NeutralFrame> neutral_frame(const MarkerTake& take, const std::string& 
   }
   NeutralFrame out;
   double best = INFINITY;
-  for (size_t i = 0; i < complete.size(); ++i) {
-    auto fit = rigid_fit(aligned[i], reference);
-    const Eigen::Matrix3Xd p = fit.ok() ? fit->apply(aligned[i]) : aligned[i];
+  for (const int f : complete) {
+    const Eigen::Matrix3Xd p0 = pose(f);
+    auto fit = rigid_fit(p0, reference);
+    const Eigen::Matrix3Xd p = fit.ok() ? fit->apply(p0) : p0;
     const double d = std::sqrt((p - reference).squaredNorm() / n);
-    if (complete[i] == asked) out.asked_distance_mm = d;
-    if (d < best) best = d, out.frame = complete[i], out.distance_mm = d;
+    if (f == asked) out.asked_distance_mm = d;
+    if (d < best) best = d, out.frame = f, out.distance_mm = d;
   }
   return out;
 }

@@ -18,12 +18,13 @@ struct NeutralFrame {
   double asked_distance_mm = -1;
 };
 
-// Over the markers seen in at least half the frames: every frame that has them all is aligned
-// rigidly (Kabsch) onto a reference pose, the reference replaced by the per-coordinate median of
-// the aligned frames (three rounds, from the first such frame), and the frame nearest that
-// median returned, with the distance of frame `asked` for comparison. The median is rest only
-// where the take is mostly at rest (speech); a range-of-motion take is not. Errors (naming
-// `file`): fewer than 3 such markers, or no frame has them all.
+// Over the markers seen in at least half the frames: the frames that have them all (at most
+// 4096 of them, evenly spread, on a long take) are aligned rigidly (Kabsch) onto a reference
+// pose, the reference replaced by the per-coordinate median of the aligned frames (three rounds,
+// from the first such frame), and the frame nearest that median (over all such frames) returned,
+// with the distance of frame `asked` for comparison. The median is rest only where the take is
+// mostly at rest (speech); a range-of-motion take is not. Errors (naming `file`): fewer than 3 such
+// markers, or no frame has them all.
 Expected<NeutralFrame> neutral_frame(const MarkerTake& take, const std::string& file,
                                      int asked = 0);
 

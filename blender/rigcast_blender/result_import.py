@@ -123,17 +123,22 @@ def _snapshot(scene):
     return state
 
 
-def _restore(scene, state):
-    """Removes the datablocks added since `state` and puts the scene rate and range back."""
+def _remove_added(state, keep=()):
+    """Removes the datablocks added since `state`, but those in `keep`."""
     for kind in _KINDS:  # objects first: they use the meshes, armatures, ...
         coll = getattr(bpy.data, kind, None)
         if coll is None or kind not in state or not hasattr(coll, "remove"):
             continue
-        for idb in [d for d in coll if d not in state[kind]]:
+        for idb in [d for d in coll if d not in state[kind] and d not in keep]:
             try:
                 coll.remove(idb)
             except (RuntimeError, ReferenceError, TypeError):
                 pass
+
+
+def _restore(scene, state):
+    """Removes the datablocks added since `state` and puts the scene rate and range back."""
+    _remove_added(state)
     scene.render.fps = state["fps"]
     scene.render.fps_base = state["fps_base"]
     scene.frame_start = state["frame_start"]
@@ -292,15 +297,7 @@ def drive_scene(context, path, mesh_object):
         # The copy goes; the actions its clips became stay (the scene's objects play them).
         kept = {st.action for idb, _, _ in moves
                 for st in idb.animation_data.nla_tracks[TRACK].strips}
-        for kind in _KINDS:
-            coll = getattr(bpy.data, kind, None)
-            if coll is None or kind not in state or not hasattr(coll, "remove"):
-                continue
-            for idb in [d for d in coll if d not in state[kind] and d not in kept]:
-                try:
-                    coll.remove(idb)
-                except (RuntimeError, ReferenceError, TypeError):
-                    pass
+        _remove_added(state, kept)
         return layout, driven, rates
     except Exception as e:
         _restore(scene, state)
