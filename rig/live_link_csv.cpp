@@ -207,7 +207,7 @@ Status write_live_link_csv(const ArkitCurves& c, std::FILE* f, const std::string
 }
 
 Status write_live_link_csv(const ArkitCurves& c, const std::string& path) {
-  if (Status s = c.Validate(); !s.ok()) return InvalidInput(path + ": " + s.message());
+  // The writer validates first; a refusal leaves no file (write_file_atomic).
   return write_file_atomic(path, [&](std::FILE* f) { return write_live_link_csv(c, f, path); });
 }
 
